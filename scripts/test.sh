@@ -1,0 +1,51 @@
+#!/usr/bin/env bash
+# Install the package (non-editable) into .venv and run lint + the test suite.
+# Extra arguments are forwarded to pytest, e.g. ./scripts/test.sh -k test_package
+set -euo pipefail
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
+ROOT=$(pwd)
+
+make_venv() {
+    python3 -m venv .venv
+}
+if [ ! -x .venv/bin/python ]; then
+    if ! make_venv; then
+        if [ "$(id -u)" -eq 0 ] && command -v apt-get >/dev/null; then
+            echo "python3 -m venv failed; installing python3-venv" >&2
+            rm -rf .venv
+            apt-get update && apt-get install -y python3-venv
+            make_venv
+        else
+            echo "python3 -m venv failed (is python3-venv installed?)" >&2
+            exit 1
+        fi
+    fi
+fi
+
+# Upgrading pip costs time; only do it for a pip older than 23 (Debian 12 has 23.0).
+if ! .venv/bin/python -c 'import sys, pip; sys.exit(int(pip.__version__.split(".")[0]) < 23)'; then
+    .venv/bin/pip install --quiet --upgrade pip
+fi
+
+# pip builds in-tree; setuptools never prunes build/lib, so a module deleted
+# from the source would still be shipped. Start from a clean build dir.
+rm -rf build/lib build/bdist.*
+.venv/bin/pip install --quiet '.[test]'
+
+export AMENT_PREFIX_PATH="$ROOT/.venv"
+export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+export ROS_DOMAIN_ID=$(( $$ % 100 + 1 ))
+export MPLBACKEND=Agg
+
+lint_dirs=()
+for d in wheelrail_ros test bench; do
+    if [ -d "$d" ]; then lint_dirs+=("$d"); fi
+done
+.venv/bin/ruff check "${lint_dirs[@]}"
+
+# Run pytest from test/ with importlib import mode and PYTHONSAFEPATH so the
+# source tree's wheelrail_ros/ is never put on sys.path: the tests exercise the
+# installed package. test/test_package.py asserts this.
+cd "$ROOT/test"
+PYTHONSAFEPATH=1 exec "$ROOT/.venv/bin/python" -m pytest -q -p no:cacheprovider \
+    --rootdir "$ROOT" --import-mode=importlib "$@" "$ROOT/test"

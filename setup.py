@@ -1,0 +1,85 @@
+"""Packaging for wheelrail_ros (ament_python; also installable with plain pip)."""
+
+import os
+from glob import glob
+
+from setuptools import find_packages, setup
+from setuptools.dist import Distribution
+
+package_name = 'wheelrail_ros'
+
+install_requires = [
+    'numpy',
+    'scipy',
+    'pyyaml',
+    'matplotlib',
+    'tqdm',
+    'fmpy',
+]
+# A sourced ROS 2 installation sets ROS_DISTRO and already provides rclpy and
+# the message packages; installing the PyPI ROS 2 Jazzy wheels on top of it
+# would shadow (or clash with) the real ones. Only pull them in for plain
+# pip/venv installs without ROS.
+if not os.environ.get('ROS_DISTRO'):
+    install_requires += [
+        'ros-jazzy-rclpy[fastrtps]',
+        'ros-jazzy-common-interfaces',
+    ]
+
+# setuptools has no install_data of its own (it reuses distutils'); ask it for
+# the class instead of importing distutils, which Python 3.12 dropped.
+install_data = Distribution().get_command_class('install_data')
+
+
+class InstallDataExecutable(install_data):
+    """Install data files, making everything under ``lib/<package>`` executable.
+
+    The launcher's exec bit would otherwise depend on the mode of the source
+    file (lost e.g. in some archive downloads or non-POSIX checkouts).
+    """
+
+    def run(self):
+        """Install the data files, then set the exec bits."""
+        super().run()
+        lib_dir = os.path.join(self.install_dir, 'lib', package_name)
+        for path in self.get_outputs():
+            if os.path.dirname(os.path.abspath(path)) == os.path.abspath(lib_dir):
+                os.chmod(path, os.stat(path).st_mode | 0o755)
+
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test', 'test.*']),
+    package_data={package_name: ['presets/*.yaml']},
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
+        ('share/' + package_name + '/config', glob('config/*.yaml')),
+        # `pip install .` puts console scripts in <prefix>/bin only, but
+        # `ros2 run` looks in <prefix>/lib/<package>: this launcher fills that
+        # gap. Under colcon (setup.cfg install_scripts) the console script is
+        # written to the same path after the data files and replaces the
+        # launcher; either one works there.
+        ('lib/' + package_name, ['scripts/track_node']),
+    ],
+    install_requires=install_requires,
+    extras_require={'test': ['pytest', 'ruff']},
+    python_requires='>=3.10',
+    zip_safe=True,
+    maintainer='wheelrail_ros developers',
+    maintainer_email='wheelrail-ros@example.org',
+    description=(
+        "Wheel/rail vertical interaction on a discretely supported track "
+        "(Mazilu 2007 Green's-function model) for co-simulation: ROS 2 node and FMU"
+    ),
+    license='Apache-2.0',
+    cmdclass={'install_data': InstallDataExecutable},
+    entry_points={
+        'console_scripts': [
+            'wheelrail = wheelrail_ros.cli:main',
+            'track_node = wheelrail_ros.track_node:main',
+        ],
+    },
+)
