@@ -262,10 +262,12 @@ class PeriodicTrack:
         """Scaled free-rail transfer matrices exp(A L): (nf, nL, 6, 6)."""
         lengths = np.asarray(lengths, dtype=float)
         if self._eig is None:
-            a = self._a_scaled
             # Diagonalise A once; below 1 Hz its eigenvalues crowd together and at 0 Hz
             # it is nilpotent, so those frequencies take the matrix exponential instead.
-            self._dense = np.flatnonzero(self.omega < 2.0 * np.pi * 1.0)
+            dense = self.omega < 2.0 * np.pi * 1.0
+            self._dense = np.flatnonzero(dense)
+            a = self._a_scaled.copy()
+            a[dense] = np.eye(6)  # placeholder, overwritten below
             mu, vec = np.linalg.eig(a)
             self._eig = (mu, vec, np.linalg.inv(vec))
         mu, vec, inv = self._eig
