@@ -106,7 +106,8 @@ def _second_derivatives(omega: Real, values: Real, even: bool) -> Real:
     ``even``: the function is even in omega (Re alpha), so its slope is zero at
     0; else odd (Im alpha), so its curvature is zero at 0. Not-a-knot at the top.
     """
-    start = (1, 0.0) if even else (2, 0.0)
+    zero = np.zeros(values.shape[1:])
+    start = (1, zero) if even else (2, zero)
     spline = scipy.interpolate.CubicSpline(omega, values, axis=0, bc_type=(start, "not-a-knot"))
     c = spline.c  # (4, nint, ...): c0 s^3 + c1 s^2 + c2 s + c3
     h = omega[1] - omega[0]

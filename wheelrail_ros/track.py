@@ -272,10 +272,14 @@ class PeriodicTrack:
             self._eig = (mu, vec, np.linalg.inv(vec))
         mu, vec, inv = self._eig
         e = np.exp(mu[:, None, :] * lengths[None, :, None])
-        out = np.einsum("fij,flj,fjk->flik", vec, e, inv)
-        if self._dense.size:
-            a = self._a_scaled[self._dense]
-            out[self._dense] = scipy.linalg.expm(a[:, None] * lengths[None, :, None, None])
+        out = (vec[:, None] * e[:, :, None, :]) @ inv[:, None]
+        for f in self._dense:
+            a = self._a_scaled[f] * lengths[:, None, None]
+            if self.omega[f] == 0.0:  # A is nilpotent (A^4 = 0) at 0 Hz: the series ends
+                a2 = a @ a
+                out[f] = np.eye(6) + a + a2 / 2.0 + a2 @ a / 6.0
+            else:
+                out[f] = scipy.linalg.expm(a)
         return out
 
     def _amplitudes(self, xi0: npt.NDArray[np.float64]) -> tuple[Complex, Complex]:
@@ -306,14 +310,15 @@ class PeriodicTrack:
         """Rail ``(u, w, theta)`` at ``x`` for a unit vertical force at ``xi``.
 
         ``x`` and ``xi`` (m) broadcast together; returns shape
-        ``(nf,) + broadcast shape + (3,)``, in m/N, m/N, rad/N.
+        ``(nf,) + broadcast shape + (3,)``, in m/N, m/N, rad/N. Points that
+        share a load offset in its bay or a response offset share the work.
         """
         x, xi = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(xi, dtype=float))
         _check_positions(x, xi)
         nf = self.omega.size
         out = np.empty((nf, x.size, 3), dtype=complex)
         xf, xif = x.ravel(), xi.ravel()
-        chunk = max(1, int(2e6 // (36 * nf)))  # bounds the (nf, chunk, 6, 6) temporaries
+        chunk = max(16, int(4e6 // (18 * nf)))  # bounds the (nf, chunk, 3, 6) temporaries
         for lo in range(0, xf.size, chunk):
             out[:, lo : lo + chunk] = self._rail_chunk(xf[lo : lo + chunk], xif[lo : lo + chunk])
         return out.reshape((nf,) + x.shape + (3,))
@@ -324,26 +329,26 @@ class PeriodicTrack:
         cx, x0 = self._split(x - cxi * d)  # the load moved into bay 0
         uxi, inverse = np.unique(xi0, return_inverse=True)
         a_right, a_left = self._amplitudes(uxi)
-        a_right, a_left = a_right[:, inverse], a_left[:, inverse]
         far = cx >= 1
         near = (cx == 0) & (x0 >= xi0)
         left = ~(far | near)
-        # Reference state: just right of a sleeper (far right, left) or of sleeper 1 (near).
-        power = np.where(far, cx - 1, np.where(left, cx, 0))
-        lam = np.where(left[None, :, None], self._lam_left[:, None], self._lam_right[:, None])
-        amp = np.where(left[None, :, None], a_left, a_right) * lam ** power[None, :, None]
-        back = np.eye(6) - self._support_jump
-        vec_near = back @ self._vec_right
-        vec = np.where(
-            left[None, :, None, None],
-            self._vec_left[:, None],
-            np.where(near[None, :, None, None], vec_near[:, None], self._vec_right[:, None]),
-        )
-        y_ref = np.einsum("fpij,fpj->fpi", vec, amp)
+        # Reference state y_ref just right of a sleeper; then y(x) = exp(A L) y_ref.
+        y_ref = np.empty((self.omega.size, x.size, 6), dtype=complex)
+        if far.any():
+            amp = (
+                a_right[:, inverse[far]] * self._lam_right[:, None] ** (cx[far] - 1)[None, :, None]
+            )
+            y_ref[:, far] = np.einsum("fij,fpj->fpi", self._vec_right, amp)
+        if near.any():
+            vec = (np.eye(6) - self._support_jump) @ self._vec_right
+            y_ref[:, near] = np.einsum("fij,fpj->fpi", vec, a_right[:, inverse[near]])
+        if left.any():
+            amp = a_left[:, inverse[left]] * self._lam_left[:, None] ** cx[left][None, :, None]
+            y_ref[:, left] = np.einsum("fij,fpj->fpi", self._vec_left, amp)
         length = np.where(near, x0 - d, x0)
-        p = self._propagator(length)
-        y = np.einsum("fpij,fpj->fpi", p, y_ref)
-        return y[..., _Q_INDEX]
+        ulen, linv = np.unique(length, return_inverse=True)
+        prop = self._propagator(ulen)[:, :, _Q_INDEX, :]
+        return np.einsum("fpij,fpj->fpi", prop[:, linv], y_ref)
 
     def sleeper_response(self, sleeper: ArrayLike, xi: ArrayLike) -> Complex:
         """Sleeper ``(x, z, alpha)`` of sleeper number ``k`` (at ``k d``) for a unit force at xi.

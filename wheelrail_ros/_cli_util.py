@@ -1,0 +1,142 @@
+"""Helpers shared by the ``wheelrail`` subcommands: argument types, errors, output.
+
+Nothing here knows any physics; it only turns command-line text into checked
+values and arrays into tables, CSV and JSON.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import csv
+import json
+import math
+import sys
+from collections.abc import Callable, Iterator, Sequence
+from typing import IO, Any, NoReturn
+
+import numpy as np
+import numpy.typing as npt
+
+PROG = "wheelrail"
+EXIT_USAGE = 2
+
+
+class CLIError(ValueError):
+    """A bad command-line input found after parsing (reported as ``wheelrail: error:``)."""
+
+
+def one_line(message: object) -> str:
+    """Collapse a (possibly multi-line) message to a single line."""
+    return " ".join(str(message).split())
+
+
+def report_error(message: object) -> int:
+    """Print ``wheelrail: error: message`` on one line to stderr; return exit status 2."""
+    print(f"{PROG}: error: {one_line(message)}", file=sys.stderr)
+    return EXIT_USAGE
+
+
+class ArgumentParser(argparse.ArgumentParser):
+    """An ``argparse`` parser whose errors are one ``wheelrail: error:`` line.
+
+    The standard parser prints the usage block before the message; here the
+    message stays on one line and names the ``--help`` to read instead.
+    """
+
+    def error(self, message: str) -> NoReturn:
+        """Report a usage error on one line and exit with status 2."""
+        self.exit(EXIT_USAGE, f"{PROG}: error: {one_line(message)} (see '{self.prog} --help')\n")
+
+
+def finite_float(text: str) -> float:
+    """``argparse`` type: a finite real number (refuses nan and inf)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return value
+
+
+def int_at_least(minimum: int) -> Callable[[str], int]:
+    """Return an ``argparse`` type accepting integers >= ``minimum``."""
+
+    def convert(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"must be an integer >= {minimum}, got {value}")
+        return value
+
+    convert.__name__ = f"integer >= {minimum}"
+    return convert
+
+
+def frequency_grid(fmin: float, fmax: float, points: int, log: bool) -> npt.NDArray[np.float64]:
+    """Return ``points`` frequencies from ``fmin`` to ``fmax`` (both included), Hz.
+
+    Linear spacing, or geometric with ``log``. Refuses an empty or reversed
+    range; the physics checks the range itself (sign, cut-off).
+    """
+    if not fmin < fmax:
+        raise CLIError(f"--fmin ({fmin:g} Hz) must be less than --fmax ({fmax:g} Hz)")
+    if fmin < 0.0:
+        raise CLIError(f"--fmin must be >= 0 Hz, got {fmin:g} Hz")
+    if points < 2:
+        raise CLIError(f"--points must be >= 2, got {points}")
+    if log:
+        if fmin <= 0.0:
+            raise CLIError(f"--log needs --fmin > 0 Hz, got {fmin:g} Hz")
+        f = np.geomspace(fmin, fmax, points)
+    else:
+        f = np.linspace(fmin, fmax, points)
+    f[0], f[-1] = fmin, fmax  # exact end points (geomspace rounds them)
+    return f
+
+
+@contextlib.contextmanager
+def open_output(path: str) -> Iterator[IO[str]]:
+    """Open ``path`` for writing text, or yield stdout for ``-``."""
+    if path == "-":
+        yield sys.stdout
+        sys.stdout.flush()
+        return
+    try:
+        handle = open(path, "w", newline="")
+    except OSError as exc:
+        raise CLIError(f"cannot write {path!r}: {exc.strerror}") from None
+    with handle:
+        yield handle
+
+
+def write_csv(path: str, columns: dict[str, Sequence[float] | npt.ArrayLike]) -> None:
+    """Write equal-length ``columns`` (name -> values) as CSV with a header row.
+
+    Floats are written with 17 significant digits, so they read back exactly.
+    """
+    names = list(columns)
+    data = np.column_stack([np.asarray(columns[n], dtype=float) for n in names])
+    with open_output(path) as handle:
+        writer = csv.writer(handle, lineterminator="\n")
+        writer.writerow(names)
+        for row in data:
+            writer.writerow([repr(float(v)) for v in row])
+
+
+def print_json(obj: dict[str, Any]) -> None:
+    """Print ``obj`` as one JSON object (arrays as lists; floats round-trip exactly)."""
+
+    def default(value: Any) -> Any:
+        if isinstance(value, np.ndarray):
+            return value.tolist()
+        if isinstance(value, np.generic):
+            return value.item()
+        raise TypeError(f"not JSON serialisable: {type(value).__name__}")
+
+    json.dump(obj, sys.stdout, default=default, allow_nan=False)
+    sys.stdout.write("\n")
+    sys.stdout.flush()

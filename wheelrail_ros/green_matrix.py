@@ -1,0 +1,477 @@
+"""The track Green matrix of section 4, eqs. (31)-(34), and its file format.
+
+For a wheel moving at speed V, sampled every dt, and a memory T, the rail's
+Green matrix has ``N_g = d / (V dt)`` rows, one per contact position
+``x_i = i V dt`` in a sleeper bay (x_0 = 0 above a sleeper), and
+``N_t = T / dt + 1`` columns, one per lag ``t_j = j dt``:
+
+    rail[i, j] = g_w(x_i, x_i - V t_j, t_j)    m/(N s)
+
+the rail displacement at the contact point at time t per unit impulse the
+wheel gave the rail ``t_j`` earlier, ``V t_j`` behind (eq. (31)). Periodicity,
+eqs. (27) and (34), makes row ``i`` serve every contact position
+``x_i + k d``. The sleeper matrix is the same for the vertical displacement of
+the sleeper nearest the contact point (sleeper 0 for x_i < d/2, else 1).
+
+How it is computed. The entries of lag j lie on the line ``xi = x - V t_j``
+in the (x, xi) plane; with x and xi both reduced to their bays, every entry
+belongs to one bay pair ``p`` (the load p bays behind), and within one bay pair
+g at a fixed time is smooth in both positions (the kinks of a Timoshenko rail
+under a point force are at the sleepers and at x = xi, the region edges). So
+the receptance is computed exactly (the periodic track, no truncation) at
+Chebyshev-Lobatto nodes of each bay pair, transformed to time exactly at every
+lag (:mod:`wheelrail_ros.impulse`), and interpolated to the 0.6 mm rows by
+barycentric Lagrange interpolation. The paper instead samples every 0.02 m and
+interpolates by splines. Reciprocity (eq. (25)) is not needed to halve the work
+and is checked instead in the tests.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import os
+import tempfile
+import zipfile
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from .impulse import (
+    DEFAULT_DF_HZ,
+    DEFAULT_FMAX_HZ,
+    _second_derivatives,
+    filon_weights,
+    frequency_grid,
+)
+from .parameters import ParameterError, Track, parameter_hash, to_dict
+from .track import PeriodicTrack
+
+FORMAT_NAME = "wheelrail_ros/green-matrix"
+FORMAT_VERSION = 1
+Real = npt.NDArray[np.float64]
+Progress = Callable[[str, float], None]
+
+
+class GreenMatrixFileError(ValueError):
+    """A Green matrix file that cannot be used: unreadable, corrupt, foreign or stale."""
+
+
+def _check_whole(name: str, value: float, what: str) -> int:
+    n = round(value)
+    if n < 1 or abs(value - n) > 1e-6:
+        raise ParameterError(f"{name}: {what} must be a whole number, got {value:.9g}")
+    return int(n)
+
+
+@dataclasses.dataclass(frozen=True)
+class GreenMatrixSettings:
+    """What a Green matrix is computed for, besides the track.
+
+    Attributes
+    ----------
+    speed : float
+        Wheel speed V, m/s.
+    dt : float
+        Time step, s. ``d / (V dt)`` must be a whole number (the rows of one bay).
+    memory : float
+        Memory T, s: lags 0 .. T are kept (eq. (33)). ``T / dt`` must be whole.
+    fmax_hz : float
+        Band limit of the inverse Fourier integral, Hz (the paper: 2872 Hz).
+    df_hz : float
+        Frequency step of the inverse Fourier integral, Hz.
+    nodes : int
+        Chebyshev-Lobatto nodes per bay for the spatial interpolation.
+    """
+
+    speed: float = 24.0
+    dt: float = 25e-6
+    memory: float = 0.1
+    fmax_hz: float = DEFAULT_FMAX_HZ
+    df_hz: float = DEFAULT_DF_HZ
+    nodes: int = 16
+
+    def __post_init__(self) -> None:
+        for name in ("speed", "dt", "memory", "fmax_hz", "df_hz"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ParameterError(f"{name} must be a number, got {value!r}")
+            if not math.isfinite(value) or value <= 0.0:
+                raise ParameterError(f"{name} must be finite and > 0, got {value!r}")
+            object.__setattr__(self, name, float(value))
+        if int(self.nodes) != self.nodes or self.nodes < 4:
+            raise ParameterError(f"nodes must be an integer >= 4, got {self.nodes!r}")
+        object.__setattr__(self, "nodes", int(self.nodes))
+        if self.fmax_hz >= 0.5 / self.dt:
+            raise ParameterError(
+                f"fmax_hz {self.fmax_hz:g} Hz must be below the Nyquist frequency "
+                f"{0.5 / self.dt:g} Hz of dt = {self.dt:g} s"
+            )
+        _check_whole("memory", self.memory / self.dt, "memory / dt")
+
+    def shape(self, spacing: float) -> tuple[int, int]:
+        """``(N_g, N_t)`` for sleeper bay ``spacing`` (m); refuses a non-whole N_g."""
+        n_g = _check_whole(
+            "speed, dt", spacing / (self.speed * self.dt), "the sleeper bay d / (V dt)"
+        )
+        return n_g, round(self.memory / self.dt) + 1
+
+
+def _lobatto(n: int, length: float) -> Real:
+    return 0.5 * length * (1.0 - np.cos(np.pi * np.arange(n) / (n - 1)))
+
+
+def _lagrange(points: Real, nodes: Real) -> Real:
+    """Barycentric Lagrange basis at ``points`` for Chebyshev-Lobatto ``nodes``: (np, n)."""
+    n = nodes.size
+    w = (-1.0) ** np.arange(n)
+    w[0] *= 0.5
+    w[-1] *= 0.5
+    diff = points[:, None] - nodes[None, :]
+    exact = diff == 0.0
+    diff[exact] = 1.0
+    terms = w / diff
+    basis = terms / terms.sum(axis=1, keepdims=True)
+    hit = exact.any(axis=1)
+    basis[hit] = exact[hit].astype(float)
+    return basis
+
+
+@dataclasses.dataclass(frozen=True)
+class GreenMatrix:
+    """The track Green matrix and the sleeper matrix, with what they were made for.
+
+    Attributes
+    ----------
+    track : Track
+        The track parameters.
+    settings : GreenMatrixSettings
+        Speed, time step, memory and numerical settings.
+    rail : ndarray, shape (N_g, N_t)
+        ``g_w(x_i, x_i - V t_j, t_j)``, m/(N s).
+    sleeper : ndarray, shape (N_g, N_t)
+        The nearest sleeper's vertical displacement per impulse, m/(N s).
+    """
+
+    track: Track
+    settings: GreenMatrixSettings
+    rail: Real
+    sleeper: Real
+
+    @property
+    def n_positions(self) -> int:
+        """N_g, the contact positions of one sleeper bay."""
+        return self.rail.shape[0]
+
+    @property
+    def n_lags(self) -> int:
+        """N_t, the lags 0 .. T."""
+        return self.rail.shape[1]
+
+    @property
+    def positions(self) -> Real:
+        """Contact positions ``x_i`` in the bay, m (x = 0 above a sleeper)."""
+        return np.arange(self.n_positions) * self.settings.speed * self.settings.dt
+
+    @property
+    def lags(self) -> Real:
+        """Lags ``t_j``, s."""
+        return np.arange(self.n_lags) * self.settings.dt
+
+    def metadata(self) -> dict[str, Any]:
+        """Everything the matrix depends on, as stored in the file."""
+        return _metadata(self.track, self.settings, self.rail.shape)
+
+    def save(self, path: str | Path) -> None:
+        """Write the matrix to ``path`` (.npz, no pickle), atomically."""
+        path = Path(path)
+        meta = self.metadata()
+        meta_json = json.dumps(meta, sort_keys=True)
+        arrays = {"rail": self.rail, "sleeper": self.sleeper}
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
+        os.close(fd)
+        try:
+            with open(tmp, "wb") as fh:
+                np.savez(
+                    fh,
+                    metadata_json=np.array(meta_json),
+                    metadata_sha256=np.array(_sha256(meta_json.encode())),
+                    content_sha256=np.array(_content_hash(arrays)),
+                    **arrays,
+                )
+            os.replace(tmp, path)
+        finally:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+
+
+def _sha256(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+def _content_hash(arrays: dict[str, Real]) -> str:
+    h = hashlib.sha256()
+    for name in sorted(arrays):
+        a = np.ascontiguousarray(arrays[name], dtype="<f8")
+        h.update(name.encode() + str(a.shape).encode() + a.tobytes())
+    return h.hexdigest()
+
+
+def _metadata(track: Track, settings: GreenMatrixSettings, shape: tuple[int, int]) -> dict:
+    return {
+        "format": FORMAT_NAME,
+        "version": FORMAT_VERSION,
+        "track": to_dict(track),
+        "track_sha256": parameter_hash(track),
+        "settings": dataclasses.asdict(settings),
+        "shape": list(shape),
+        "units": {"rail": "m/(N s)", "sleeper": "m/(N s)", "speed": "m/s", "dt": "s"},
+    }
+
+
+def settings_hash(track: Track, settings: GreenMatrixSettings) -> str:
+    """SHA-256 of the track parameters and settings: the identity of a matrix."""
+    shape = settings.shape(track.sleeper.spacing)
+    return _sha256(json.dumps(_metadata(track, settings, shape), sort_keys=True).encode())
+
+
+def load_green_matrix(
+    path: str | Path,
+    track: Track | None = None,
+    settings: GreenMatrixSettings | None = None,
+) -> GreenMatrix:
+    """Load and check a Green matrix file.
+
+    Parameters
+    ----------
+    path : str or Path
+        A file written by :meth:`GreenMatrix.save`.
+    track, settings : optional
+        When given, the file must have been computed for exactly these; a
+        file made for other values is refused as stale, naming what differs.
+
+    Raises
+    ------
+    GreenMatrixFileError
+        Missing, truncated, corrupt, foreign, of another format version,
+        tampered with, or stale; the message names the file and the reason.
+    """
+    from .parameters import from_dict  # local: keeps the import graph one-way
+
+    path = Path(path)
+    where = f"Green matrix file {path}"
+    if not path.is_file():
+        raise GreenMatrixFileError(f"{where}: no such file")
+    try:
+        with np.load(path, allow_pickle=False) as npz:
+            names = set(npz.files)
+            need = {"metadata_json", "metadata_sha256", "content_sha256", "rail", "sleeper"}
+            if not need <= names:
+                raise GreenMatrixFileError(
+                    f"{where}: not a wheelrail_ros Green matrix (missing "
+                    f"{', '.join(sorted(need - names))})"
+                )
+            meta_json = str(npz["metadata_json"])
+            meta_hash = str(npz["metadata_sha256"])
+            content_hash = str(npz["content_sha256"])
+            arrays = {"rail": npz["rail"], "sleeper": npz["sleeper"]}
+    except GreenMatrixFileError:
+        raise
+    except (zipfile.BadZipFile, EOFError, OSError, ValueError, KeyError) as exc:
+        raise GreenMatrixFileError(f"{where}: truncated or corrupt ({exc})") from None
+    try:
+        meta = json.loads(meta_json)
+    except json.JSONDecodeError:
+        raise GreenMatrixFileError(f"{where}: corrupt metadata") from None
+    if meta.get("format") != FORMAT_NAME:
+        raise GreenMatrixFileError(f"{where}: foreign file (format {meta.get('format')!r})")
+    if meta.get("version") != FORMAT_VERSION:
+        raise GreenMatrixFileError(
+            f"{where}: format version {meta.get('version')!r}, this release reads "
+            f"{FORMAT_VERSION}; recompute it with `wheelrail precompute`"
+        )
+    if _sha256(meta_json.encode()) != meta_hash:
+        raise GreenMatrixFileError(f"{where}: metadata does not match its hash (modified?)")
+    if _content_hash(arrays) != content_hash:
+        raise GreenMatrixFileError(f"{where}: matrix data does not match its hash (corrupt)")
+    try:
+        file_track = from_dict({**meta["track"], "wheel": _DUMMY_WHEEL, "contact": _DUMMY_CONTACT})
+        file_settings = GreenMatrixSettings(**meta["settings"])
+    except (ParameterError, TypeError) as exc:
+        raise GreenMatrixFileError(f"{where}: invalid parameters inside: {exc}") from None
+    file_track = file_track.track
+    if parameter_hash(file_track) != meta.get("track_sha256"):
+        raise GreenMatrixFileError(f"{where}: track parameters do not match their hash")
+    shape = tuple(meta.get("shape", ()))
+    if arrays["rail"].shape != shape or arrays["sleeper"].shape != shape:
+        raise GreenMatrixFileError(f"{where}: matrix shape does not match its metadata")
+    if track is not None and parameter_hash(track) != parameter_hash(file_track):
+        raise GreenMatrixFileError(
+            f"{where}: stale, computed for other track parameters ({_diff(file_track, track)})"
+        )
+    if settings is not None and settings != file_settings:
+        differ = [
+            f"{f.name} {getattr(file_settings, f.name)!r} != {getattr(settings, f.name)!r}"
+            for f in dataclasses.fields(settings)
+            if getattr(settings, f.name) != getattr(file_settings, f.name)
+        ]
+        raise GreenMatrixFileError(f"{where}: stale, computed for {'; '.join(differ)}")
+    return GreenMatrix(file_track, file_settings, arrays["rail"], arrays["sleeper"])
+
+
+_DUMMY_WHEEL = {"mass": 1.0, "static_load": 0.0}
+_DUMMY_CONTACT = {"hertz_constant": 1.0}
+
+
+def _diff(a: Track, b: Track) -> str:
+    da, db = to_dict(a), to_dict(b)
+    out = [
+        f"{s}.{k} {da[s][k]!r} in the file, {db[s][k]!r} wanted"
+        for s in da
+        for k in da[s]
+        if da[s][k] != db[s][k]
+    ]
+    return "; ".join(out) or "parameter hash differs"
+
+
+def compute_green_matrix(
+    track: Track,
+    settings: GreenMatrixSettings | None = None,
+    progress: Progress | None = None,
+) -> GreenMatrix:
+    """Compute the rail and sleeper Green matrices of section 4.
+
+    Parameters
+    ----------
+    track : Track
+        Track parameters.
+    settings : GreenMatrixSettings, optional
+        Speed, dt, memory and numerical settings (default: the paper's 24 m/s,
+        25 us, 0.1 s, band limit 2872 Hz).
+    progress : callable, optional
+        Called as ``progress(stage, fraction)`` as the work goes on.
+
+    Returns
+    -------
+    GreenMatrix
+    """
+    settings = settings or GreenMatrixSettings()
+    report = progress or (lambda stage, fraction: None)
+    d = track.sleeper.spacing
+    n_g, n_t = settings.shape(d)
+    n = settings.nodes
+    step = settings.speed * settings.dt
+    lags = np.arange(n_t)
+    rows = np.arange(n_g)
+    t = lags * settings.dt
+
+    report("receptance", 0.0)
+    f = frequency_grid(settings.fmax_hz, settings.df_hz)
+    omega = 2.0 * np.pi * f
+    solver = PeriodicTrack(track, f)
+    nodes = _lobatto(n, d)
+    # Bay pair p of entry (i, j): the load is p bays behind the contact point's bay.
+    shift = rows[:, None] - lags[None, :]  # (xi - x0) / (V dt) + ...: xi index on the track
+    pair = -np.floor_divide(shift, n_g)
+    offset = np.mod(shift, n_g)  # load position in its bay, in rows
+    n_pairs = int(pair.max()) + 1
+
+    weights = filon_weights(f, t)
+    wf, wm = weights[0].real, weights[1].real
+    del weights
+
+    def to_time(alpha: npt.NDArray[np.complex128], lag_index: npt.NDArray[np.int64]) -> Real:
+        values = alpha.real.reshape(alpha.shape[0], -1)
+        curv = _second_derivatives(omega, values, even=True)
+        g = (2.0 / np.pi) * (wf[lag_index] @ values + wm[lag_index] @ curv)
+        return g.reshape((lag_index.size,) + alpha.shape[1:])
+
+    lx = _lagrange(rows * step, nodes)  # (n_g, n): response position in bay 0
+    lxi = _lagrange(rows * step, nodes)  # load offset in its bay
+    rail = np.zeros((n_g, n_t))
+    xa, xb = np.meshgrid(nodes, nodes, indexing="ij")
+    for p in range(n_pairs):
+        report("rail", p / (n_pairs + 1))
+        used = np.flatnonzero((pair == p).any(axis=0))
+        if p == 0:
+            # Triangle 0 <= xi0 <= x0: nodes in (x0, s) with xi0 = s x0, a smooth map.
+            alpha = solver.rail_response(xa, xa * (xb / d))[..., 1]
+        else:
+            alpha = solver.rail_response(xa, xb - p * d)[..., 1]
+        g = to_time(alpha, used)  # (nused, n, n)
+        for lo in range(0, used.size, 512):
+            j = used[lo : lo + 512]
+            mask = pair[:, j] == p
+            u = np.einsum("ia,jab->ijb", lx, g[lo : lo + 512])
+            if p == 0:
+                s = np.where(rows[:, None] > 0, offset[:, j] / np.maximum(rows, 1)[:, None], 0.0)
+                lb = _lagrange(np.clip(s, 0.0, 1.0).ravel() * d, nodes).reshape(s.shape + (n,))
+            else:
+                lb = lxi[offset[:, j]]
+            rail[:, j] += np.where(mask, np.einsum("ijb,ijb->ij", u, lb), 0.0)
+
+    report("sleeper", n_pairs / (n_pairs + 1))
+    near = (rows >= n_g / 2).astype(int)  # nearest sleeper: 0 or 1 (at d)
+    rel = shift - near[:, None] * n_g  # load index relative to that sleeper
+    bay = -np.floor_divide(rel, n_g)
+    rel_offset = np.mod(rel, n_g)
+    sleeper = np.zeros((n_g, n_t))
+    for q in range(int(bay.min()), int(bay.max()) + 1):
+        used = np.flatnonzero((bay == q).any(axis=0))
+        if used.size == 0:
+            continue
+        alpha = solver.sleeper_response(0, nodes - q * d)[..., 1]
+        g = to_time(alpha, used)  # (nused, n)
+        mask = bay[:, used] == q
+        vals = np.einsum("ijb,jb->ij", lxi[rel_offset[:, used]], g)
+        sleeper[:, used] += np.where(mask, vals, 0.0)
+    report("done", 1.0)
+    return GreenMatrix(track, settings, rail, sleeper)
+
+
+def default_cache_dir() -> Path:
+    """Where computed Green matrices are kept.
+
+    ``$WHEELRAIL_CACHE_DIR`` if set, else ``$XDG_CACHE_HOME/wheelrail_ros``,
+    else ``~/.cache/wheelrail_ros``.
+    """
+    env = os.environ.get("WHEELRAIL_CACHE_DIR")
+    if env:
+        return Path(env)
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "wheelrail_ros"
+
+
+def cached_green_matrix(
+    track: Track,
+    settings: GreenMatrixSettings | None = None,
+    cache_dir: str | Path | None = None,
+    progress: Progress | None = None,
+) -> tuple[GreenMatrix, Path]:
+    """Load the Green matrix for ``track`` and ``settings`` from the cache, or compute it.
+
+    The file name carries :func:`settings_hash`, so different tracks or
+    settings never collide, and a file that fails its checks is recomputed.
+
+    Returns
+    -------
+    (GreenMatrix, Path)
+        The matrix and its file.
+    """
+    settings = settings or GreenMatrixSettings()
+    directory = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+    directory.mkdir(parents=True, exist_ok=True)
+    path = directory / f"green-{settings_hash(track, settings)[:20]}.npz"
+    if path.exists():
+        try:
+            return load_green_matrix(path, track, settings), path
+        except GreenMatrixFileError:
+            pass  # a damaged cache entry is simply recomputed
+    matrix = compute_green_matrix(track, settings, progress)
+    matrix.save(path)
+    return matrix, path
