@@ -14,6 +14,7 @@ install_requires = [
     'pyyaml',
     'matplotlib',
     'tqdm',
+    'threadpoolctl',
     'fmpy',
 ]
 # A sourced ROS 2 installation sets ROS_DISTRO and already provides rclpy and

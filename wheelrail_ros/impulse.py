@@ -223,7 +223,7 @@ def acausal_part(
     fmax_hz: float = DEFAULT_FMAX_HZ,
     df_hz: float = DEFAULT_DF_HZ,
 ) -> Real:
-    """The response at ``-t`` (before the impulse) implied by the band-limited receptance.
+    """Return the response at ``-t`` (before the impulse) implied by the receptance.
 
     Half the difference of the cosine transform of Re alpha and the sine
     transform of Im alpha; zero for an exactly causal, fully resolved g.

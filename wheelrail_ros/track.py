@@ -27,6 +27,7 @@ import numpy as np
 import numpy.typing as npt
 import scipy.linalg
 
+from ._blas import single_threaded
 from .beam import beam_waves, evaluate_waves, state_matrix
 from .parameters import Track
 
@@ -54,6 +55,7 @@ def _omega(frequency_hz: ArrayLike, allow_zero: bool) -> npt.NDArray[np.float64]
     return 2.0 * np.pi * f
 
 
+@single_threaded
 def support_stiffness(track: Track, omega: ArrayLike) -> tuple[Complex, Complex]:
     """Dynamic stiffness of one pad-sleeper-ballast support, eq. (16).
 
@@ -119,6 +121,7 @@ class FiniteTrack:
         Number of supports (>= 2).
     """
 
+    @single_threaded
     def __init__(self, track: Track, frequency_hz: ArrayLike, n_sleepers: int = 40) -> None:
         if int(n_sleepers) != n_sleepers or n_sleepers < 2:
             raise ValueError(f"n_sleepers must be an integer >= 2, got {n_sleepers!r}")
@@ -131,11 +134,13 @@ class FiniteTrack:
         self.waves = beam_waves(track.rail, self.omega)
         self.K, self.T = support_stiffness(track, self.omega)
         n, nf = self.n_sleepers, self.omega.size
-        s = self.sleeper_positions
-        hk = evaluate_waves(self.waves, s[:, None] - s[None, :]) @ self.K[:, None, None]
+        # The beam tensor between sleepers i and k depends on i - k only (Toeplitz).
+        lag = np.arange(-(n - 1), n)
+        index = np.arange(n)[:, None] - np.arange(n)[None, :] + (n - 1)
+        hk = (evaluate_waves(self.waves, lag * d) @ self.K[:, None])[:, index]
         system = hk.transpose(0, 1, 3, 2, 4).reshape(nf, 3 * n, 3 * n)
         system += np.eye(3 * n)
-        self._system = system
+        self._lu = scipy.linalg.lu_factor(system)  # factor once per frequency
 
     def _support_forces(self, xi: npt.NDArray[np.float64]) -> Complex:
         """Support reactions ``K q_i`` for unit vertical loads at ``xi``: (nf, nxi, n, 3)."""
@@ -143,10 +148,11 @@ class FiniteTrack:
         rhs = evaluate_waves(self.waves, self.sleeper_positions[:, None] - xi[None, :])
         rhs = rhs[..., :, 1]  # vertical load column: (nf, n, nxi, 3)
         rhs = rhs.transpose(0, 1, 3, 2).reshape(nf, 3 * n, xi.size)
-        q = np.linalg.solve(self._system, rhs).reshape(nf, n, 3, xi.size)
+        q = scipy.linalg.lu_solve(self._lu, rhs).reshape(nf, n, 3, xi.size)
         q = q.transpose(0, 3, 1, 2)
         return np.einsum("fij,fknj->fkni", self.K, q), q
 
+    @single_threaded
     def rail_response(self, x: ArrayLike, xi: ArrayLike) -> Complex:
         """Rail ``(u, w, theta)`` at ``x`` for a unit vertical force at ``xi``, eq. (22).
 
@@ -163,6 +169,7 @@ class FiniteTrack:
         out = direct - np.einsum("fpnij,fpnj->fpi", h, reactions[:, inverse])
         return out.reshape(out.shape[:1] + x.shape + (3,))
 
+    @single_threaded
     def sleeper_response(self, sleeper: ArrayLike, xi: ArrayLike) -> Complex:
         """Sleeper ``(x, z, alpha)`` of sleeper number ``k`` (at ``k d``) for a unit force at xi.
 
@@ -210,6 +217,7 @@ class PeriodicTrack:
         Frequencies, Hz, in [0, cut-off); 0 Hz gives the static flexibility.
     """
 
+    @single_threaded
     def __init__(self, track: Track, frequency_hz: ArrayLike) -> None:
         self.track = track
         self.omega = _omega(frequency_hz, allow_zero=True)
@@ -306,6 +314,7 @@ class PeriodicTrack:
         offset[over] = 0.0
         return cell.astype(np.int64), offset
 
+    @single_threaded
     def rail_response(self, x: ArrayLike, xi: ArrayLike) -> Complex:
         """Rail ``(u, w, theta)`` at ``x`` for a unit vertical force at ``xi``.
 
@@ -350,6 +359,7 @@ class PeriodicTrack:
         prop = self._propagator(ulen)[:, :, _Q_INDEX, :]
         return np.einsum("fpij,fpj->fpi", prop[:, linv], y_ref)
 
+    @single_threaded
     def sleeper_response(self, sleeper: ArrayLike, xi: ArrayLike) -> Complex:
         """Sleeper ``(x, z, alpha)`` of sleeper number ``k`` (at ``k d``) for a unit force at xi.
 
