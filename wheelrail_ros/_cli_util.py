@@ -11,6 +11,7 @@ import contextlib
 import csv
 import json
 import math
+import os
 import sys
 from collections.abc import Callable, Iterator, Sequence
 from typing import IO, Any, NoReturn
@@ -140,3 +141,53 @@ def print_json(obj: dict[str, Any]) -> None:
     json.dump(obj, sys.stdout, default=default, allow_nan=False)
     sys.stdout.write("\n")
     sys.stdout.flush()
+
+
+def positive_float(text: str) -> float:
+    """``argparse`` type: a finite number > 0 (refuses 0, negatives, nan and inf)."""
+    value = finite_float(text)
+    if value <= 0.0:
+        raise argparse.ArgumentTypeError(f"must be > 0, got {text!r}")
+    return value
+
+
+@contextlib.contextmanager
+def progress_bar(quiet: bool, description: str) -> Iterator[Callable[[str, float], None]]:
+    """Yield a ``progress(stage, fraction)`` callback that drives a tqdm bar on stderr.
+
+    The bar is off with ``quiet`` or when stderr is not a terminal (logs and
+    pipes get no carriage-return clutter); the callback then only records that
+    it was called. ``callback.called`` tells whether any work was reported.
+    """
+    from tqdm import tqdm  # lazy: only the long-running subcommands need it
+
+    disable = quiet or not (hasattr(sys.stderr, "isatty") and sys.stderr.isatty())
+    bar = tqdm(
+        total=100,
+        desc=description,
+        unit="%",
+        file=sys.stderr,
+        disable=disable,
+        leave=False,
+        dynamic_ncols=True,
+        bar_format="{desc}: {percentage:3.0f}%|{bar}| {elapsed}<{remaining}",
+    )
+
+    def callback(stage: str, fraction: float) -> None:
+        callback.called = True  # type: ignore[attr-defined]
+        if disable:
+            return
+        bar.set_description_str(f"{description} ({stage})", refresh=False)
+        bar.n = max(0.0, min(100.0, 100.0 * float(fraction)))
+        bar.refresh()
+
+    callback.called = False  # type: ignore[attr-defined]
+    try:
+        yield callback
+    finally:
+        bar.close()
+
+
+def file_size_mb(path: str | os.PathLike[str]) -> float:
+    """Return the size of the file at ``path`` in MB (10^6 bytes)."""
+    return os.path.getsize(path) / 1e6

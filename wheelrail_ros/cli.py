@@ -9,7 +9,8 @@ the ``_add_`` function to ``SUBCOMMANDS``.
 Errors: any ``ValueError`` (which includes ``ParameterError`` and the
 physics' frequency and position checks) or ``OSError`` is reported as one
 ``wheelrail: error: ...`` line on stderr with exit status 2, never as a
-traceback. Units: SI throughout (m, Hz, m/N).
+traceback. Units: SI throughout (m, Hz, m/N, m/(N s)), except in plot axes
+(ms, um/(N s)).
 
 Examples
 --------
@@ -18,11 +19,16 @@ Examples
     wheelrail receptance --x 0.3 --log --points 200
     wheelrail receptance --x 0 --sleeper --json
     wheelrail receptance --x 0.3 --sleepers 40 --csv out.csv --plot out.png
+    wheelrail green --x 0.3 --xi 0.3 --plot g.png
+    wheelrail green --x 0 --sleeper --json
+    wheelrail precompute                      # the default matrix, into the cache
+    wheelrail precompute --dt 1e-4 --memory 0.02 --fmax 1000 --df 4 -o g.npz
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -36,10 +42,13 @@ from ._cli_util import (
     PROG,
     ArgumentParser,
     CLIError,
+    file_size_mb,
     finite_float,
     frequency_grid,
     int_at_least,
+    positive_float,
     print_json,
+    progress_bar,
     report_error,
     write_csv,
 )
@@ -256,9 +265,350 @@ def _plot_receptance(
         raise CLIError(f"cannot write plot {path!r}: {exc.strerror or exc}") from None
 
 
+# --------------------------------------------------------------------------- green
+
+
+def _add_green(subparsers: Subparsers) -> None:
+    p = subparsers.add_parser(
+        "green",
+        help="real Green function (impulse response) of the rail or a sleeper, eq. (12)-(13)",
+        description=(
+            "Real Green function g(x, xi, t), m/(N s): downward displacement at x and time t "
+            "per unit downward impulse on the rail at xi at t = 0, the band-limited inverse "
+            "Fourier transform of the exactly periodic receptance (cubic-spline Filon "
+            "quadrature, eq. 12). The rail's drive-point peak grows with the band limit "
+            "(Timoshenko shear wave): it is always stated. Sleepers stand at x = k d."
+        ),
+    )
+    p.add_argument(
+        "--x",
+        type=finite_float,
+        default=0.3,
+        metavar="X",
+        help="response position, m (default 0.3, mid span); with --sleeper the sleeper's",
+    )
+    p.add_argument(
+        "--xi",
+        type=finite_float,
+        default=None,
+        metavar="XI",
+        help="impulse position, m (default: same as --x, the drive point)",
+    )
+    p.add_argument(
+        "--sleeper",
+        action="store_true",
+        help="response of the sleeper at --x (a multiple of d) instead of the rail, eq. (13)",
+    )
+    p.add_argument(
+        "--track",
+        default="uic60",
+        metavar="PRESET|FILE.yaml",
+        help=f"track parameters: a preset ({', '.join(parameters.PRESETS)}) or a YAML file "
+        "(default uic60)",
+    )
+    p.add_argument(
+        "--fmax",
+        type=positive_float,
+        default=2872.0,
+        help="band limit of the integral, Hz (default 2872, the paper's)",
+    )
+    p.add_argument(
+        "--df",
+        type=positive_float,
+        default=2.0,
+        help="frequency step of the integral, Hz (default 2; fmax must be a multiple)",
+    )
+    p.add_argument(
+        "--duration", type=positive_float, default=0.1, metavar="S", help="last time, s (0.1)"
+    )
+    p.add_argument(
+        "--dt", type=positive_float, default=25e-6, metavar="S", help="time step, s (25e-6)"
+    )
+    out = p.add_mutually_exclusive_group()
+    out.add_argument("--json", action="store_true", help="print one JSON object to stdout")
+    out.add_argument(
+        "--csv", metavar="FILE", default=None, help="write CSV to FILE ('-' for stdout)"
+    )
+    p.add_argument(
+        "--plot",
+        metavar="FILE.png",
+        default=None,
+        help="also plot g (um/(N s)) over time (ms), as the paper's Figs. 9-13",
+    )
+    p.set_defaults(handler=_run_green)
+
+
+_MAX_TIMES = 1_000_001  # bounds the (times x frequencies) quadrature weights
+_TIME_CHUNK = 4096
+
+
+def _time_grid(duration: float, dt: float) -> npt.NDArray[np.float64]:
+    """``0, dt, ..., <= duration``; refuses a step longer than the duration or too many."""
+    n = math.floor(duration / dt * (1.0 + 1e-12))
+    if n < 1:
+        raise CLIError(f"--dt ({dt:g} s) must not exceed --duration ({duration:g} s)")
+    if n + 1 > _MAX_TIMES:
+        raise CLIError(
+            f"--duration / --dt gives {n + 1} times, more than {_MAX_TIMES}: "
+            "use a longer --dt or a shorter --duration"
+        )
+    return np.arange(n + 1) * dt
+
+
+def _run_green(args: argparse.Namespace) -> int:
+    from . import impulse
+
+    model = _load_model(args.track)
+    x = args.x
+    xi = x if args.xi is None else args.xi
+    sleeper_index = None
+    if args.sleeper:
+        sleeper_index = _sleeper_number(x, model.track.sleeper.spacing)
+    impulse.frequency_grid(args.fmax, args.df)  # refuse a bad grid before any work
+    t = _time_grid(args.duration, args.dt)
+    # Batches of times bound the quadrature weights' memory; the receptance
+    # of one point is cheap to recompute per batch.
+    g = np.concatenate(
+        [
+            np.asarray(
+                impulse.real_green_function(
+                    model.track,
+                    x,
+                    xi,
+                    t[lo : lo + _TIME_CHUNK],
+                    sleeper=args.sleeper,
+                    fmax_hz=args.fmax,
+                    df_hz=args.df,
+                ),
+                dtype=float,
+            ).reshape(-1)
+            for lo in range(0, t.size, _TIME_CHUNK)
+        ]
+    )
+    if not np.all(np.isfinite(g)):
+        raise CLIError("the Green function is not finite (check the parameters)")
+    k = int(np.argmax(np.abs(g)))
+    meta: dict[str, Any] = {
+        "track": str(args.track),
+        "track_hash": parameters.parameter_hash(model.track),
+        "x_m": x,
+        "xi_m": xi,
+        "sleeper": bool(args.sleeper),
+        "sleeper_index": sleeper_index,
+        "model": "periodic",
+        "fmax_hz": args.fmax,
+        "df_hz": args.df,
+        "band_limit_hz": args.fmax,
+        "duration_s": args.duration,
+        "dt_s": args.dt,
+        "points": int(t.size),
+        "peak_m_per_ns": float(g[k]),
+        "peak_time_s": float(t[k]),
+    }
+    if args.plot is not None:
+        _plot_green(args.plot, t, g, meta)
+    if args.json:
+        units = (
+            "SI: time in s, Green function in m/(N s) (downward displacement per unit "
+            "downward impulse); positions in m, frequencies in Hz"
+        )
+        print_json(
+            {"version": __version__, **meta, "units": units, "time_s": t, "green_m_per_ns": g}
+        )
+    elif args.csv is not None:
+        write_csv(args.csv, {"time_s": t, "green_m_per_ns": g})
+    else:
+        _print_green_table(t, g, meta)
+    return 0
+
+
+def _green_where(meta: dict[str, Any]) -> str:
+    if meta["sleeper"]:
+        return f"sleeper {meta['sleeper_index']} (at x = {meta['x_m']:g} m)"
+    return f"rail at x = {meta['x_m']:g} m"
+
+
+def _print_green_table(
+    t: npt.NDArray[np.float64], g: npt.NDArray[np.float64], meta: dict[str, Any]
+) -> None:
+    lines = [
+        f"# wheelrail {__version__} green: track {meta['track']}, periodic infinite track",
+        f"# response: {_green_where(meta)}; impulse on the rail at xi = {meta['xi_m']:g} m",
+        f"# band limit {meta['band_limit_hz']:g} Hz, df {meta['df_hz']:g} Hz; "
+        f"{meta['points']} times, dt {meta['dt_s']:g} s",
+        f"# peak {meta['peak_m_per_ns']:.6e} m/(N s) at t = {meta['peak_time_s']:.6g} s",
+        f"# {'time_s':>12} {'green_m_per_ns':>15}",
+    ]
+    lines.extend(f"{ti:14.7e} {gi:15.7e}" for ti, gi in zip(t, g, strict=True))
+    sys.stdout.write("\n".join(lines) + "\n")
+    sys.stdout.flush()
+
+
+def _plot_green(
+    path: str, t: npt.NDArray[np.float64], g: npt.NDArray[np.float64], meta: dict[str, Any]
+) -> None:
+    from matplotlib.figure import Figure  # lazy, as in _plot_receptance
+
+    fig = Figure(figsize=(7.0, 4.2), layout="constrained")
+    ax = fig.subplots()
+    ax.plot(1e3 * t, 1e6 * g, color="C0", lw=0.9)
+    ax.axhline(0.0, color="0.5", lw=0.6)
+    ax.set_xlabel("time, ms")
+    ax.set_ylabel("g, \u00b5m/(N s)")
+    ax.set_xlim(1e3 * t[0], 1e3 * t[-1])
+    ax.grid(True, alpha=0.3)
+    ax.set_title(
+        f"{meta['track']}: {_green_where(meta)}, impulse at xi = {meta['xi_m']:g} m\n"
+        f"band limit {meta['band_limit_hz']:g} Hz (df {meta['df_hz']:g} Hz); peak "
+        f"{1e6 * meta['peak_m_per_ns']:.4g} \u00b5m/(N s) at {1e3 * meta['peak_time_s']:.3g} ms",
+        fontsize=10,
+    )
+    try:
+        fig.savefig(path, dpi=120)
+    except OSError as exc:
+        raise CLIError(f"cannot write plot {path!r}: {exc.strerror or exc}") from None
+
+
+# --------------------------------------------------------------------------- precompute
+
+
+def _add_precompute(subparsers: Subparsers) -> None:
+    p = subparsers.add_parser(
+        "precompute",
+        help="compute the track's Green matrix (section 4) into a file or the cache",
+        description=(
+            "Compute the rail and sleeper Green matrices of section 4 (N_g = d/(V dt) contact "
+            "positions of one bay by N_t = T/dt + 1 lags) and write them to a checked .npz "
+            "file. Without -o the matrix goes into the cache (WHEELRAIL_CACHE_DIR, else "
+            "XDG_CACHE_HOME/wheelrail_ros, else ~/.cache/wheelrail_ros), where the "
+            "simulations find it; a valid cached matrix is reused, not recomputed."
+        ),
+    )
+    p.add_argument(
+        "--speed", type=finite_float, default=24.0, metavar="V", help="wheel speed, m/s (24)"
+    )
+    p.add_argument(
+        "--dt",
+        type=finite_float,
+        default=25e-6,
+        metavar="DT",
+        help="time step, s (25e-6); d / (V dt) must be a whole number",
+    )
+    p.add_argument(
+        "--memory",
+        type=finite_float,
+        default=0.1,
+        metavar="T",
+        help="memory T of the Green functions, s (0.1); T / dt must be whole",
+    )
+    p.add_argument(
+        "--track",
+        default="uic60",
+        metavar="PRESET|FILE.yaml",
+        help=f"track parameters: a preset ({', '.join(parameters.PRESETS)}) or a YAML file "
+        "(default uic60)",
+    )
+    p.add_argument(
+        "--fmax",
+        type=finite_float,
+        default=2872.0,
+        help="band limit of the inverse Fourier integral, Hz (2872, the paper's)",
+    )
+    p.add_argument(
+        "--df", type=finite_float, default=2.0, help="frequency step of the integral, Hz (2)"
+    )
+    p.add_argument(
+        "--nodes",
+        type=int_at_least(4),
+        default=16,
+        help="Chebyshev-Lobatto nodes per bay of the spatial interpolation (16)",
+    )
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("-o", "--output", metavar="FILE", default=None, help="write FILE (.npz)")
+    where.add_argument(
+        "--cache",
+        action="store_true",
+        help="write into (or reuse from) the cache and print the path (the default)",
+    )
+    p.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
+    p.set_defaults(handler=_run_precompute)
+
+
+def _matrix_settings(args: argparse.Namespace, spacing: float) -> Any:
+    """Return checked :class:`GreenMatrixSettings`; a non-whole N_g names the nearest dt."""
+    from . import green_matrix, impulse
+
+    # The rows of one bay first (with a memory and band limit that always pass),
+    # so that a bad V, dt pair is reported with a valid dt to use instead.
+    probe = green_matrix.GreenMatrixSettings(
+        speed=args.speed,
+        dt=args.dt,
+        memory=args.dt,
+        fmax_hz=0.25 / args.dt if args.dt > 0.0 else 1.0,
+        df_hz=args.df,
+    )
+    try:
+        probe.shape(spacing)
+    except parameters.ParameterError as exc:
+        n = max(1, round(spacing / (args.speed * args.dt)))
+        raise CLIError(
+            f"{exc} (d = {spacing:g} m, V = {args.speed:g} m/s); the nearest valid "
+            f"--dt is d/(V*{n}) = {spacing / (args.speed * n):.9g} s (N_g = {n})"
+        ) from None
+    settings = green_matrix.GreenMatrixSettings(
+        speed=args.speed,
+        dt=args.dt,
+        memory=args.memory,
+        fmax_hz=args.fmax,
+        df_hz=args.df,
+        nodes=args.nodes,
+    )
+    impulse.frequency_grid(args.fmax, args.df)  # fmax a multiple of df, before any work
+    return settings
+
+
+def _run_precompute(args: argparse.Namespace) -> int:
+    import time
+
+    from . import green_matrix
+
+    model = _load_model(args.track)
+    settings = _matrix_settings(args, model.track.sleeper.spacing)
+    if args.output is not None:
+        parent = Path(args.output).resolve().parent
+        if not parent.is_dir():
+            raise CLIError(f"cannot write {args.output!r}: no such directory {str(parent)!r}")
+    start = time.perf_counter()
+    with progress_bar(args.quiet, "green matrix") as progress:
+        if args.output is None:
+            matrix, path = green_matrix.cached_green_matrix(
+                model.track, settings, progress=progress
+            )
+            action = "computed" if progress.called else "reused"  # type: ignore[attr-defined]
+        else:
+            matrix = green_matrix.compute_green_matrix(model.track, settings, progress=progress)
+            path = Path(args.output)
+            matrix.save(path)
+            action = "computed"
+    elapsed = time.perf_counter() - start
+    n_g, n_t = matrix.rail.shape
+    if args.output is None:
+        print(path)
+    print(
+        f"green matrix {action}: rail + sleeper {n_g} x {n_t} (N_g x N_t), "
+        f"{file_size_mb(path):.1f} MB, {elapsed:.1f} s: {path}"
+    )
+    sys.stdout.flush()
+    return 0
+
+
 # --------------------------------------------------------------------------- parser, main
 
-SUBCOMMANDS: tuple[Callable[[Subparsers], None], ...] = (_add_receptance,)
+SUBCOMMANDS: tuple[Callable[[Subparsers], None], ...] = (
+    _add_receptance,
+    _add_green,
+    _add_precompute,
+)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,232 @@
+"""Vertical irregularities of the rail surface, evaluated at track position x.
+
+Every excitation is a callable ``z_r(x)`` (m) of the position along the track
+(m, sleepers at multiples of the bay d, x = 0 above a sleeper). ``z_r`` is
+positive for a dip of the rail surface (MODEL.md), so a dip unloads the
+contact: ``z_delta = z_w - w - z_r``. Excitations add with ``+``.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import math
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import numpy.typing as npt
+
+Real = npt.NDArray[np.float64]
+
+
+class ExcitationError(ValueError):
+    """An irregularity that is ill-defined or evaluated where it is not defined."""
+
+
+def _finite(name: str, value: float, positive: bool = False) -> float:
+    value = float(value)
+    if not math.isfinite(value) or (positive and value <= 0.0):
+        rule = "finite and > 0" if positive else "finite"
+        raise ExcitationError(f"{name} must be {rule}, got {value!r}")
+    return value
+
+
+class Excitation:
+    """Base class: a rail-surface irregularity ``z_r(x)``, m, positive for a dip."""
+
+    def __call__(self, x: npt.ArrayLike) -> Real:
+        """Return ``z_r`` at the track positions ``x`` (m)."""
+        raise NotImplementedError
+
+    def __add__(self, other: Excitation) -> Excitation:
+        """Superpose two irregularities."""
+        return Sum((self, other))
+
+
+@dataclasses.dataclass(frozen=True)
+class Smooth(Excitation):
+    """A perfectly smooth rail: ``z_r = 0`` (the steady-state interaction, 5.2.1)."""
+
+    def __call__(self, x: npt.ArrayLike) -> Real:
+        """Return zeros shaped like ``x``."""
+        return np.zeros(np.shape(x))
+
+
+@dataclasses.dataclass(frozen=True)
+class Sine(Excitation):
+    """A sinusoidal corrugation ``A sin(2 pi x / L + phase)`` (section 5.2.2).
+
+    The phase is relative to the sleepers (x = 0 above a sleeper): it moves the
+    force extremes a lot and the RMS little (MODEL.md), so it is explicit.
+    """
+
+    wavelength: float
+    amplitude: float
+    phase: float = 0.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "wavelength", _finite("wavelength", self.wavelength, True))
+        object.__setattr__(self, "amplitude", _finite("amplitude", self.amplitude))
+        object.__setattr__(self, "phase", _finite("phase", self.phase))
+
+    def __call__(self, x: npt.ArrayLike) -> Real:
+        """Return the corrugation depth at ``x``."""
+        x = np.asarray(x, dtype=float)
+        return self.amplitude * np.sin(2.0 * np.pi * x / self.wavelength + self.phase)
+
+
+@dataclasses.dataclass(frozen=True)
+class Indentation(Excitation):
+    """A rail-head indentation standing for a wheel flat, section 5.2.3.
+
+    ``z_r = (e/2)(1 - cos(2 pi (x - x_0)/l))`` for ``x_0 <= x <= x_0 + l``,
+    with ``x_0 = centre - l/2``, and 0 elsewhere (ref. [24] of the paper).
+    """
+
+    depth: float
+    length: float
+    centre: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "depth", _finite("depth", self.depth))
+        if self.depth < 0.0:
+            raise ExcitationError(f"depth must be >= 0 m, got {self.depth!r}")
+        object.__setattr__(self, "length", _finite("length", self.length, True))
+        object.__setattr__(self, "centre", _finite("centre", self.centre))
+
+    def __call__(self, x: npt.ArrayLike) -> Real:
+        """Return the indentation depth at ``x``."""
+        x = np.asarray(x, dtype=float)
+        s = x - (self.centre - 0.5 * self.length)
+        inside = (s >= 0.0) & (s <= self.length)
+        return np.where(
+            inside, 0.5 * self.depth * (1.0 - np.cos(2.0 * np.pi * s / self.length)), 0.0
+        )
+
+
+@dataclasses.dataclass(frozen=True)
+class Profile(Excitation):
+    """A measured irregularity: samples ``(x, z_r)`` joined by linear interpolation.
+
+    Outside ``[x[0], x[-1]]`` the profile is undefined and evaluating it there
+    raises, unless ``outside`` is ``"zero"``.
+    """
+
+    x: tuple[float, ...]
+    z: tuple[float, ...]
+    outside: str = "error"
+    source: str = "profile"
+
+    def __post_init__(self) -> None:
+        x = np.asarray(self.x, dtype=float)
+        z = np.asarray(self.z, dtype=float)
+        where = self.source
+        if x.ndim != 1 or x.shape != z.shape or x.size < 2:
+            raise ExcitationError(f"{where}: needs at least two (x, z_r) samples")
+        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(z))):
+            raise ExcitationError(f"{where}: samples must be finite numbers")
+        if np.any(np.diff(x) <= 0.0):
+            raise ExcitationError(f"{where}: x must increase strictly")
+        if self.outside not in ("error", "zero"):
+            raise ExcitationError(f"{where}: outside must be 'error' or 'zero'")
+        object.__setattr__(self, "x", tuple(x.tolist()))
+        object.__setattr__(self, "z", tuple(z.tolist()))
+
+    @classmethod
+    def from_csv(cls, path: str | Path, outside: str = "error") -> Profile:
+        """Read ``x, z_r`` columns (m) from a CSV file; a non-numeric first row is a header."""
+        path = Path(path)
+        try:
+            with path.open(newline="") as fh:
+                rows = [r for r in csv.reader(fh) if r and not r[0].lstrip().startswith("#")]
+        except OSError as exc:
+            raise ExcitationError(f"{path}: cannot read profile: {exc.strerror}") from None
+        if rows:
+            try:
+                float(rows[0][0])
+            except ValueError:
+                rows = rows[1:]
+        try:
+            data = [(float(r[0]), float(r[1])) for r in rows]
+        except (ValueError, IndexError):
+            raise ExcitationError(f"{path}: every row must hold two numbers x, z_r (m)") from None
+        if not data:
+            raise ExcitationError(f"{path}: no samples")
+        xs, zs = zip(*data, strict=True)
+        return cls(xs, zs, outside=outside, source=str(path))
+
+    def __call__(self, x: npt.ArrayLike) -> Real:
+        """Return the interpolated profile at ``x``."""
+        x = np.asarray(x, dtype=float)
+        lo, hi = self.x[0], self.x[-1]
+        if self.outside == "error" and np.any((x < lo) | (x > hi)):
+            bad = x[(x < lo) | (x > hi)].ravel()[0]
+            raise ExcitationError(
+                f"{self.source}: position {bad:.6g} m is outside the profile [{lo:.6g}, {hi:.6g}] m"
+            )
+        return np.interp(x, self.x, self.z, left=0.0, right=0.0)
+
+
+@dataclasses.dataclass(frozen=True)
+class Sum(Excitation):
+    """The superposition of several irregularities."""
+
+    parts: tuple[Excitation, ...]
+
+    def __call__(self, x: npt.ArrayLike) -> Real:
+        """Return the sum of the parts at ``x``."""
+        total = np.zeros(np.shape(x))
+        for part in self.parts:
+            total = total + part(x)
+        return total
+
+
+def parse(spec: str) -> Excitation:
+    """Build an excitation from a command-line spec.
+
+    ``smooth``; ``sine:wavelength=L,amplitude=A[,phase=RAD]``;
+    ``flat:depth=E,length=L,centre=X``; ``profile:FILE.csv`` (all in m, rad).
+    """
+    kind, _, rest = spec.partition(":")
+    kind = kind.strip().lower()
+    if kind == "smooth" and not rest:
+        return Smooth()
+    if kind == "profile":
+        if not rest:
+            raise ExcitationError("profile needs a file: profile:FILE.csv")
+        return Profile.from_csv(rest)
+    fields = {
+        "sine": (Sine, ("wavelength", "amplitude"), ("phase",)),
+        "flat": (Indentation, ("depth", "length", "centre"), ()),
+    }
+    if kind not in fields:
+        raise ExcitationError(
+            f"unknown excitation {spec!r}; use smooth, sine:wavelength=L,amplitude=A[,phase=RAD], "
+            "flat:depth=E,length=L,centre=X or profile:FILE.csv"
+        )
+    cls, required, optional = fields[kind]
+    values: dict[str, float] = {}
+    for item in filter(None, (p.strip() for p in rest.split(","))):
+        key, eq, val = item.partition("=")
+        key = key.strip()
+        if not eq or key not in required + optional:
+            raise ExcitationError(
+                f"{kind}: bad field {item!r}; expected {', '.join(required + optional)}"
+            )
+        try:
+            values[key] = float(val)
+        except ValueError:
+            raise ExcitationError(f"{kind}: {key} must be a number, got {val!r}") from None
+    missing = [k for k in required if k not in values]
+    if missing:
+        raise ExcitationError(f"{kind}: missing {', '.join(missing)}")
+    return cls(**values)
+
+
+def combine(parts: Sequence[Excitation]) -> Excitation:
+    """Return one excitation for several (``Smooth`` for none)."""
+    parts = tuple(parts)
+    if not parts:
+        return Smooth()
+    return parts[0] if len(parts) == 1 else Sum(parts)

@@ -1,0 +1,560 @@
+"""Time stepping of the wheel/rail interaction on the Green matrix, section 4.
+
+A wheel rolls at speed V over the track; every step dt the contact point
+moves by ``V dt``, one row of the Green matrix. Per step (eqs. (35)-(40)):
+
+- the rail deflection at the contact point is the convolution of the force
+  history with the Green matrix row, eq. (40) (force and Green function both
+  linear over each step, Simpson-like weights); only the newest term depends
+  on the unknown force ``P_n``: ``w_n = a_n P_n + b_n``;
+- the wheel, eqs. (38)-(39): ``z_n = A_n - dt^2 P_n / (6 M_w)``;
+- the Hertz law, eq. (4): ``P_n = C_H [z_n - w_n - z_r]_+^(3/2)``, a scalar
+  equation monotone in ``P_n``, solved by a safeguarded Newton iteration on the
+  contact deflection; ``P_n = 0`` exactly when the wheel leaves the rail.
+
+Two couplings: ``"wheel"`` (the paper's; the wheel mass is inside and a
+vehicle model may supply a time-varying static load ``P0(t)``) and
+``"displacement"`` (a vehicle model owns the wheel and supplies ``z_w(t)``).
+
+All displacements and forces are positive downward; ``z_r`` is positive for
+a dip of the rail surface (MODEL.md).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import numpy.typing as npt
+
+from .excitation import Excitation
+from .green_matrix import GreenMatrix
+from .parameters import Contact, Wheel
+
+try:  # numba compiles the step loop; without it the same code runs as Python.
+    from numba import njit as _njit
+
+    def _jit(func):  # noqa: ANN001, ANN202
+        return _njit(cache=True, nogil=True)(func)
+
+    def _jit_sum(func):  # noqa: ANN001, ANN202
+        # Reassociation lets the history sum vectorise; nothing else is relaxed.
+        return _njit(cache=True, nogil=True, fastmath={"reassoc", "contract"})(func)
+
+    HAVE_NUMBA = True
+except ImportError:  # pragma: no cover - exercised only without numba
+
+    def _jit(func):  # noqa: ANN001, ANN202
+        return func
+
+    _jit_sum = _jit
+    HAVE_NUMBA = False
+
+Real = npt.NDArray[np.float64]
+
+COUPLINGS = ("wheel", "displacement")
+CONTACT_LAWS = ("hertz", "linear")
+INITIAL_STATES = ("rest", "preloaded")
+
+# Layout of the float parameters, integer state and float state of the kernel.
+_P_MASS, _P_HERTZ, _P_LAW, _P_KLIN, _P_PREF, _P_DREF, _P_COUPLING, _P_SLEEPER = range(8)
+_I_STEP, _I_HEAD, _I_ROW0 = range(3)
+_F_Z, _F_V, _F_P, _F_P0, _F_W, _F_S, _F_ZW_IN = range(7)
+_O_P, _O_ZW, _O_W, _O_S, _O_ITER = range(5)
+MAX_ITERATIONS = 60
+
+
+def convolution_weights(green: Real, dt: float) -> Real:
+    """Per-lag weights of eq. (40): ``w_n = sum_m weights[row, m] P_{n-m}``, m/N.
+
+    With force and Green function linear over each step, the integral over
+    one step of their product gives ``dt (g_a P_a / 3 + g_b P_b / 3 + g_a P_b
+    / 6 + g_b P_a / 6)``; collected per force sample this is
+    ``dt (g_{m-1} + 4 g_m + g_{m+1}) / 6`` inside and one-sided at both ends.
+    """
+    w = np.empty_like(green)
+    w[:, 0] = (2.0 * green[:, 0] + green[:, 1]) / 6.0
+    w[:, 1:-1] = (green[:, :-2] + 4.0 * green[:, 1:-1] + green[:, 2:]) / 6.0
+    w[:, -1] = (2.0 * green[:, -1] + green[:, -2]) / 6.0
+    return dt * w
+
+
+@_jit
+def _solve_contact(free: float, compliance: float, params: Real) -> tuple[float, int]:
+    """Contact force for the approach ``free`` (m) and the compliance ``compliance`` (m/N).
+
+    Solves ``P = law(free - compliance P)``; returns (P, iterations).
+    """
+    if params[_P_LAW] == 1.0:  # linearised about (P_ref, delta_ref), no tension
+        k = params[_P_KLIN]
+        p = (params[_P_PREF] + k * (free - params[_P_DREF])) / (1.0 + k * compliance)
+        return max(p, 0.0), 1
+    if free <= 0.0:
+        return 0.0, 0
+    # Hertz: delta + c C_H delta^1.5 = free; convex and increasing in delta, so Newton
+    # from delta = free decreases monotonically to the root; bisect if it ever fails to.
+    ch = params[_P_HERTZ]
+    cc = compliance * ch
+    lo, hi = 0.0, free
+    delta = free
+    it = 0
+    while it < MAX_ITERATIONS:
+        it += 1
+        root = math.sqrt(delta)
+        h = delta + cc * delta * root - free
+        if h > 0.0:
+            hi = delta
+        else:
+            lo = delta
+        if h == 0.0:
+            break
+        new = delta - h / (1.0 + 1.5 * cc * root)
+        if not lo < new < hi:
+            new = 0.5 * (lo + hi)
+        # Converged when the update is at the round-off of delta.
+        if abs(new - delta) <= 4e-16 * delta or new == delta:
+            delta = new
+            break
+        delta = new
+    return ch * delta * math.sqrt(delta), it
+
+
+@_jit_sum
+def _history(weights: Real, window: Real) -> float:
+    """``sum_{m>=1} weights[m] window[m-1]``: the known part of eq. (40)."""
+    total = 0.0
+    for m in range(1, weights.size):
+        total += weights[m] * window[m - 1]
+    return total
+
+
+@_jit
+def _advance(
+    rail_w: Real,
+    sleeper_w: Real,
+    buf: Real,
+    istate: npt.NDArray[np.int64],
+    fstate: Real,
+    params: Real,
+    dt: float,
+    roughness: Real,
+    static_load: Real,
+    wheel_in: Real,
+    out: Real,
+) -> None:
+    """Advance ``roughness.size`` steps in place; see :class:`Stepper`."""
+    n_rows, n_lags = rail_w.shape
+    mass = params[_P_MASS]
+    displacement = params[_P_COUPLING] == 1.0
+    with_sleeper = params[_P_SLEEPER] == 1.0
+    cw = dt * dt / (6.0 * mass)
+    for k in range(roughness.size):
+        n = istate[_I_STEP] + 1
+        row = (istate[_I_ROW0] + n) % n_rows
+        head = istate[_I_HEAD]
+        # History of eq. (40): buf[head + m - 1] holds P_{n-m}, contiguous. This loop
+        # streams one matrix row per step and is bound by memory bandwidth.
+        window = buf[head : head + n_lags - 1]  # window[m - 1] = P_{n-m}, m >= 1
+        b = _history(rail_w[row], window)
+        bs = _history(sleeper_w[row], window) if with_sleeper else 0.0
+        a = rail_w[row, 0]
+        p_prev = fstate[_F_P]
+        p0 = static_load[k]
+        if displacement:
+            z_free = wheel_in[k]
+            compliance = a
+        else:
+            z_free = (
+                fstate[_F_Z]
+                + fstate[_F_V] * dt
+                + 0.5 * dt * dt / mass * ((p0 + 2.0 * fstate[_F_P0]) - 2.0 * p_prev) / 3.0
+            )
+            compliance = a + cw
+        p, iterations = _solve_contact(z_free - b - roughness[k], compliance, params)
+        w = a * p + b
+        if displacement:
+            z = z_free
+            v = 0.0 if n == 1 else (z - fstate[_F_Z]) / dt
+        else:
+            z = z_free - cw * p
+            v = fstate[_F_V] + dt / mass * (0.5 * (p0 + fstate[_F_P0]) - 0.5 * (p + p_prev))
+        head = (head - 1) % n_lags
+        buf[head] = p
+        buf[head + n_lags] = p
+        istate[_I_HEAD] = head
+        istate[_I_STEP] = n
+        fstate[_F_Z] = z
+        fstate[_F_V] = v
+        fstate[_F_P] = p
+        fstate[_F_P0] = p0
+        fstate[_F_W] = w
+        fstate[_F_S] = sleeper_w[row, 0] * p + bs if with_sleeper else math.nan
+        out[k, _O_P] = p
+        out[k, _O_ZW] = z
+        out[k, _O_W] = w
+        out[k, _O_S] = fstate[_F_S]
+        out[k, _O_ITER] = iterations
+
+
+@dataclasses.dataclass(frozen=True)
+class StepResult:
+    """The state after one step: time (s), position (m), force (N), displacements (m)."""
+
+    time: float
+    position: float
+    force: float
+    wheel_displacement: float
+    rail_displacement: float
+    sleeper_displacement: float
+    in_contact: bool
+
+
+@dataclasses.dataclass(frozen=True)
+class StepperState:
+    """A saved stepper state (for co-simulation masters that retry a step)."""
+
+    buffer: Real
+    istate: npt.NDArray[np.int64]
+    fstate: Real
+
+
+class Stepper:
+    """Wheel/rail contact stepped in time on a Green matrix.
+
+    Parameters
+    ----------
+    green : GreenMatrix
+        The track Green matrix (fixes the speed V, the step dt and the memory).
+    wheel : Wheel
+        Wheel mass (coupling ``"wheel"``) and static load P0, N.
+    contact : Contact
+        Hertz constant; ``linear_stiffness`` for the linear law (None: the
+        Hertz tangent at P0).
+    coupling : {"wheel", "displacement"}
+        ``"wheel"``: the wheel mass is inside, driven by P0(t).
+        ``"displacement"``: the wheel displacement z_w(t) is an input.
+    contact_law : {"hertz", "linear"}
+        Eq. (4), or its linearisation about the static state (section 5.1),
+        both without tension.
+    start : float
+        Track position of the contact point at t = 0, m; a multiple of
+        ``V dt`` (0: above a sleeper, as in the paper).
+    initial : {"rest", "preloaded"}
+        ``"rest"``: the paper's start, everything at rest, geometric contact,
+        P0 applied at t = 0 (a transient of 0.15-0.2 s). ``"preloaded"``: a
+        force history of P0 over the whole memory and the matching static
+        deflections, as if the wheel had been rolling for T.
+    """
+
+    def __init__(
+        self,
+        green: GreenMatrix,
+        wheel: Wheel,
+        contact: Contact,
+        *,
+        coupling: str = "wheel",
+        contact_law: str = "hertz",
+        start: float = 0.0,
+        initial: str = "rest",
+        sleeper: bool = False,
+    ) -> None:
+        if coupling not in COUPLINGS:
+            raise ValueError(f"coupling must be one of {', '.join(COUPLINGS)}, got {coupling!r}")
+        if contact_law not in CONTACT_LAWS:
+            raise ValueError(
+                f"contact_law must be one of {', '.join(CONTACT_LAWS)}, got {contact_law!r}"
+            )
+        if initial not in INITIAL_STATES:
+            raise ValueError(f"initial must be one of {', '.join(INITIAL_STATES)}, got {initial!r}")
+        s = green.settings
+        self.green = green
+        self.wheel = wheel
+        self.contact = contact
+        self.coupling = coupling
+        self.contact_law = contact_law
+        self.initial = initial
+        self.sleeper = bool(sleeper)
+        self.speed = s.speed
+        self.dt = s.dt
+        self.step_length = s.speed * s.dt
+        if not math.isfinite(start):
+            raise ValueError(f"start must be a finite position in m, got {start!r}")
+        k = start / self.step_length
+        if abs(k - round(k)) > 1e-6:
+            raise ValueError(
+                f"start {start!r} m must be a multiple of the step V dt = "
+                f"{self.step_length:.6g} m (nearest: {round(k) * self.step_length:.6g} m)"
+            )
+        self.start = float(start)
+        self._start_index = round(k)
+        self._rail_w = convolution_weights(green.rail, s.dt)
+        self._sleeper_w = convolution_weights(green.sleeper, s.dt)
+        self._one = (np.zeros(1), np.zeros(1), np.zeros(1), np.zeros((1, 5)))
+        p_ref = wheel.static_load
+        k_lin = contact.linear_stiffness or contact.tangent_stiffness(p_ref)
+        self._params = np.array(
+            [
+                wheel.mass,
+                contact.hertz_constant,
+                1.0 if contact_law == "linear" else 0.0,
+                k_lin,
+                p_ref,
+                (p_ref / contact.hertz_constant) ** (2.0 / 3.0),
+                1.0 if coupling == "displacement" else 0.0,
+                1.0 if sleeper else 0.0,
+            ]
+        )
+        self.reset(initial)
+
+    @property
+    def linear_stiffness(self) -> float:
+        """The k_H of the linear contact law, N/m."""
+        return float(self._params[_P_KLIN])
+
+    def hertz_deflection(self, load: float) -> float:
+        """Contact deflection of the contact law under ``load`` (N), m."""
+        if self.contact_law == "linear":
+            return float(
+                self._params[_P_DREF] + (load - self._params[_P_PREF]) / self._params[_P_KLIN]
+            )
+        return (max(load, 0.0) / self.contact.hertz_constant) ** (2.0 / 3.0)
+
+    def reset(self, initial: str | None = None, roughness: float = 0.0) -> None:
+        """Return to t = 0 in the ``initial`` state (default: the constructor's)."""
+        initial = initial or self.initial
+        if initial not in INITIAL_STATES:
+            raise ValueError(f"initial must be one of {', '.join(INITIAL_STATES)}, got {initial!r}")
+        n_rows, n_lags = self.green.rail.shape
+        p0 = self.wheel.static_load
+        self._buf = np.zeros(2 * n_lags)
+        self._istate = np.array([0, 0, self._start_index % n_rows], dtype=np.int64)
+        self._fstate = np.zeros(7)
+        self._fstate[_F_P0] = p0
+        self._fstate[_F_S] = 0.0 if self.sleeper else math.nan
+        if initial == "preloaded":
+            self._buf[:] = p0
+            row = self._istate[_I_ROW0]
+            w0 = p0 * self._rail_w[row].sum()
+            # Wheel velocity: it follows the static deflection line along the bay.
+            ahead = p0 * self._rail_w[(row + 1) % n_rows].sum()
+            self._fstate[_F_W] = w0
+            self._fstate[_F_S] = p0 * self._sleeper_w[row].sum() if self.sleeper else math.nan
+            self._fstate[_F_P] = p0
+            self._fstate[_F_Z] = w0 + self.hertz_deflection(p0) + roughness
+            self._fstate[_F_V] = (ahead - w0) / self.dt
+        self.initial = initial
+
+    # -- state ---------------------------------------------------------------------------
+    @property
+    def n_steps(self) -> int:
+        """Steps taken since t = 0."""
+        return int(self._istate[_I_STEP])
+
+    @property
+    def time(self) -> float:
+        """Simulated time, s."""
+        return self.n_steps * self.dt
+
+    @property
+    def position(self) -> float:
+        """Track position of the contact point, m."""
+        return self.start + self.n_steps * self.step_length
+
+    @property
+    def force(self) -> float:
+        """Contact force P, N (downward on the rail)."""
+        return float(self._fstate[_F_P])
+
+    @property
+    def wheel_displacement(self) -> float:
+        """Wheel displacement z_w, m, downward."""
+        return float(self._fstate[_F_Z])
+
+    @property
+    def wheel_velocity(self) -> float:
+        """Wheel velocity, m/s, downward."""
+        return float(self._fstate[_F_V])
+
+    @property
+    def rail_displacement(self) -> float:
+        """Rail displacement at the contact point w, m, downward."""
+        return float(self._fstate[_F_W])
+
+    @property
+    def sleeper_displacement(self) -> float:
+        """Vertical displacement of the sleeper nearest the contact point, m, downward.
+
+        NaN unless the stepper was made with ``sleeper=True``.
+        """
+        return float(self._fstate[_F_S])
+
+    @property
+    def in_contact(self) -> bool:
+        """Whether the wheel touches the rail (P > 0)."""
+        return self.force > 0.0
+
+    def save_state(self) -> StepperState:
+        """Return a copy of the whole state; :meth:`restore_state` brings it back."""
+        return StepperState(self._buf.copy(), self._istate.copy(), self._fstate.copy())
+
+    def restore_state(self, state: StepperState) -> None:
+        """Return to a state from :meth:`save_state`."""
+        if state.buffer.shape != self._buf.shape:
+            raise ValueError("the state belongs to a stepper with another Green matrix")
+        self._buf[:] = state.buffer
+        self._istate[:] = state.istate
+        self._fstate[:] = state.fstate
+
+    # -- stepping ------------------------------------------------------------------------
+    def positions(self, n_steps: int) -> Real:
+        """Contact positions of the next ``n_steps`` steps, m."""
+        return self.start + (self.n_steps + 1 + np.arange(n_steps)) * self.step_length
+
+    def step(
+        self,
+        roughness: float = 0.0,
+        *,
+        static_load: float | None = None,
+        wheel_displacement: float | None = None,
+    ) -> StepResult:
+        """Advance one time step dt.
+
+        Parameters
+        ----------
+        roughness : float
+            Irregularity z_r at the new contact point, m (positive: a dip).
+        static_load : float, optional
+            P0 at the new time, N (coupling "wheel"; default: the wheel's).
+        wheel_displacement : float, optional
+            z_w at the new time, m (required for coupling "displacement").
+        """
+        p0 = self.wheel.static_load if static_load is None else static_load
+        if self.coupling == "displacement":
+            if wheel_displacement is None:
+                raise ValueError("coupling 'displacement' needs wheel_displacement at every step")
+            zw = wheel_displacement
+        elif wheel_displacement is not None:
+            raise ValueError("wheel_displacement is an input only in coupling 'displacement'")
+        else:
+            zw = 0.0
+        for name, value in (
+            ("roughness", roughness),
+            ("static_load", p0),
+            ("wheel_displacement", zw),
+        ):
+            if not math.isfinite(value):
+                raise ValueError(f"{name} is not finite ({value!r}); nothing was advanced")
+        if p0 < 0.0:
+            raise ValueError("static_load must be >= 0 N (downward); nothing was advanced")
+        zr1, p01, zw1, out = self._one
+        zr1[0], p01[0], zw1[0] = roughness, p0, zw
+        _advance(
+            self._rail_w, self._sleeper_w, self._buf, self._istate, self._fstate,
+            self._params, self.dt, zr1, p01, zw1, out,
+        )  # fmt: skip
+        p = float(out[0, _O_P])
+        return StepResult(
+            self.time,
+            self.position,
+            p,
+            float(out[0, _O_ZW]),
+            float(out[0, _O_W]),
+            float(out[0, _O_S]),
+            p > 0.0,
+        )
+
+    def advance(
+        self,
+        n_steps: int | None = None,
+        *,
+        roughness: npt.ArrayLike | None = None,
+        excitation: Excitation | None = None,
+        static_load: npt.ArrayLike | None = None,
+        wheel_displacement: npt.ArrayLike | None = None,
+    ) -> dict[str, Real]:
+        """Advance several steps; inputs are given per step (or evaluated per step).
+
+        Parameters
+        ----------
+        n_steps : int, optional
+            Number of steps (else the length of the given input arrays).
+        roughness : array_like, optional
+            z_r at each new contact point, m.
+        excitation : Excitation, optional
+            Evaluated at each new contact point instead of ``roughness``.
+        static_load, wheel_displacement : array_like, optional
+            P0 (N) or z_w (m) at each new time.
+
+        Returns
+        -------
+        dict of ndarray
+            ``time``, ``position``, ``roughness``, ``force``,
+            ``wheel_displacement``, ``rail_displacement``,
+            ``sleeper_displacement``, ``iterations``.
+        """
+        lengths = {
+            name: np.size(value)
+            for name, value in (
+                ("roughness", roughness),
+                ("static_load", static_load),
+                ("wheel_displacement", wheel_displacement),
+            )
+            if value is not None
+        }
+        if n_steps is None:
+            if not lengths:
+                raise ValueError("give n_steps or per-step input arrays")
+            n_steps = next(iter(lengths.values()))
+        if int(n_steps) != n_steps or n_steps < 0:
+            raise ValueError(f"n_steps must be a whole number >= 0, got {n_steps!r}")
+        n_steps = int(n_steps)
+        for name, size in lengths.items():
+            if size != n_steps:
+                raise ValueError(f"{name} has {size} values for {n_steps} steps")
+        if roughness is not None and excitation is not None:
+            raise ValueError("give roughness or excitation, not both")
+        x = self.positions(n_steps)
+        if excitation is not None:
+            zr = np.asarray(excitation(x), dtype=float)
+        elif roughness is not None:
+            zr = np.asarray(roughness, dtype=float).ravel()
+        else:
+            zr = np.zeros(n_steps)
+        p0 = (
+            np.full(n_steps, self.wheel.static_load)
+            if static_load is None
+            else np.asarray(static_load, dtype=float).ravel()
+        )
+        if self.coupling == "displacement":
+            if wheel_displacement is None:
+                raise ValueError("coupling 'displacement' needs wheel_displacement at every step")
+            zw = np.asarray(wheel_displacement, dtype=float).ravel()
+        else:
+            if wheel_displacement is not None:
+                raise ValueError("wheel_displacement is an input only in coupling 'displacement'")
+            zw = np.zeros(n_steps)
+        for name, arr in (("roughness", zr), ("static_load", p0), ("wheel_displacement", zw)):
+            if not np.all(np.isfinite(arr)):
+                bad = int(np.flatnonzero(~np.isfinite(arr))[0])
+                raise ValueError(
+                    f"{name} is not finite at step {bad} ({arr[bad]!r}); nothing was advanced"
+                )
+        if np.any(p0 < 0.0):
+            raise ValueError("static_load must be >= 0 N (downward); nothing was advanced")
+        out = np.empty((n_steps, 5))
+        first = self.n_steps + 1
+        _advance(
+            self._rail_w, self._sleeper_w, self._buf, self._istate, self._fstate,
+            self._params, self.dt, zr, p0, zw, out,
+        )  # fmt: skip
+        return {
+            "time": (first + np.arange(n_steps)) * self.dt,
+            "position": x,
+            "roughness": zr,
+            "force": out[:, _O_P],
+            "wheel_displacement": out[:, _O_ZW],
+            "rail_displacement": out[:, _O_W],
+            "sleeper_displacement": out[:, _O_S],
+            "iterations": out[:, _O_ITER],
+        }
