@@ -15,6 +15,7 @@ install_requires = [
     'matplotlib',
     'tqdm',
     'threadpoolctl',
+    'numba',
     'fmpy',
 ]
 # A sourced ROS 2 installation sets ROS_DISTRO and already provides rclpy and

@@ -341,3 +341,30 @@ def test_accelerance():
 def test_bad_input_raises_value_error(call, match):
     with pytest.raises(ValueError, match=match):
         call()
+
+
+def _scaled_damping(track, s):
+    pad, bal = track.pad, track.ballast
+    return dataclasses.replace(
+        track,
+        pad=dataclasses.replace(
+            pad,
+            damping_x=s * pad.damping_x,
+            damping_z=s * pad.damping_z,
+            damping_theta=s * pad.damping_theta,
+        ),
+        ballast=dataclasses.replace(bal, damping_x=s * bal.damping_x, damping_z=s * bal.damping_z),
+    )
+
+
+def test_undamped_track_is_refused_by_the_periodic_solver_with_a_clear_error():
+    # With zero damping no Bloch wave decays (|lambda| = 1): the periodic solver cannot
+    # pick decaying directions and says so; light damping still works, and so does the
+    # finite track.
+    f = [100.0, 600.0, 2000.0]
+    light = tk.receptance(_scaled_damping(TRACK, 1e-6), f, MID, MID)
+    assert np.all(np.isfinite(light))
+    with pytest.raises(ValueError, match="does not decay"):
+        tk.receptance(_scaled_damping(TRACK, 0.0), f, MID, MID)
+    finite = tk.receptance(_scaled_damping(TRACK, 0.0), f, MID, MID, n_sleepers=40)
+    assert np.all(np.isfinite(finite))

@@ -255,8 +255,17 @@ class PeriodicTrack:
         order = np.argsort(np.abs(lam), axis=1)
         lam = np.take_along_axis(lam, order, axis=1)
         vec = np.take_along_axis(vec, order[:, None, :], axis=2)
-        if np.any(np.abs(lam[:, 2]) >= 1.0) or np.any(np.abs(lam[:, 3]) <= 1.0):
-            raise ArithmeticError("Bloch waves could not be split into decaying directions")
+        # A wave whose |lambda| is 1 neither decays nor grows: with no damping in the pads
+        # and ballast the split into left- and right-decaying waves is undefined.
+        undecided = (np.abs(lam[:, 2]) >= 1.0 - 1e-10) | (np.abs(lam[:, 3]) <= 1.0 + 1e-10)
+        if np.any(undecided):
+            f_bad = self.frequency_hz[np.flatnonzero(undecided)[0]]
+            raise ValueError(
+                f"at {f_bad:g} Hz a Bloch wave of the periodic track does not decay "
+                "(|lambda| = 1): the track needs damping in its pads or ballast; an undamped "
+                "track has no decaying solution to choose (the finite track, n_sleepers=N, "
+                "still gives one)"
+            )
         self._lam_right, self._vec_right = lam[:, :3], vec[:, :, :3]
         self._lam_left, self._vec_left = lam[:, 3:], vec[:, :, 3:]
 
