@@ -67,20 +67,22 @@ def _env_without_venv(prefix: Path) -> dict[str, str]:
 
 
 def test_track_node_executable(prefix, tmp_path):
+    # `ros2 run wheelrail_ros track_node` runs this file; without the venv on PATH it
+    # must still find its interpreter. A missing matrix file is a clean start-up error.
     exe = prefix / 'lib' / PACKAGE / 'track_node'
     assert exe.is_file()
     assert os.access(exe, os.X_OK)
+    missing = tmp_path / 'missing.npz'
     proc = subprocess.run(
-        [str(exe)],
+        [str(exe), '--ros-args', '-p', f'green_matrix_file:={missing}'],
         cwd=tmp_path,
         env=_env_without_venv(prefix),
         capture_output=True,
         text=True,
-        timeout=60,
+        timeout=120,
     )
-    # Placeholder behaviour; replace these two lines when the node lands.
-    assert proc.returncode == 2, proc.stderr
-    assert 'not implemented yet' in proc.stderr
+    assert proc.returncode == 1, proc.stderr
+    assert f'track_node: error: Green matrix file {missing}: no such file' in proc.stderr
 
 
 def test_installed_package_is_imported():

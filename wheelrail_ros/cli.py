@@ -52,6 +52,7 @@ from ._cli_util import (
     report_error,
     write_csv,
 )
+from .cli_harmonic import _add_harmonic
 
 Subparsers = Any  # argparse's _SubParsersAction (private type)
 
@@ -608,6 +609,7 @@ SUBCOMMANDS: tuple[Callable[[Subparsers], None], ...] = (
     _add_receptance,
     _add_green,
     _add_precompute,
+    _add_harmonic,
 )
 
 

@@ -195,6 +195,9 @@ class GreenMatrix:
         arrays = {"rail": self.rail, "sleeper": self.sleeper}
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
         os.close(fd)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp's 0600 would survive os.replace
         try:
             with open(tmp, "wb") as fh:
                 np.savez(
@@ -316,7 +319,8 @@ def load_green_matrix(
         )
     if settings is not None and settings != file_settings:
         differ = [
-            f"{f.name} {getattr(file_settings, f.name)!r} != {getattr(settings, f.name)!r}"
+            f"{f.name} {getattr(file_settings, f.name)!r} in the file, "
+            f"{getattr(settings, f.name)!r} wanted"
             for f in dataclasses.fields(settings)
             if getattr(settings, f.name) != getattr(file_settings, f.name)
         ]

@@ -291,21 +291,33 @@ class Stepper:
         self._rail_w = convolution_weights(green.rail, s.dt)
         self._sleeper_w = convolution_weights(green.sleeper, s.dt)
         self._one = (np.zeros(1), np.zeros(1), np.zeros(1), np.zeros((1, 5)))
+        self._params = np.zeros(8)
+        self.set_parameters(wheel, contact)
+        self.reset(initial)
+
+    def set_parameters(self, wheel: Wheel | None = None, contact: Contact | None = None) -> None:
+        """Change the wheel or contact parameters, keeping the state (time, history).
+
+        The linear law's reference point (P0 and its Hertz deflection) moves with
+        the wheel's static load.
+        """
+        wheel = wheel or self.wheel
+        contact = contact or self.contact
         p_ref = wheel.static_load
         k_lin = contact.linear_stiffness or contact.tangent_stiffness(p_ref)
-        self._params = np.array(
-            [
-                wheel.mass,
-                contact.hertz_constant,
-                1.0 if contact_law == "linear" else 0.0,
-                k_lin,
-                p_ref,
-                (p_ref / contact.hertz_constant) ** (2.0 / 3.0),
-                1.0 if coupling == "displacement" else 0.0,
-                1.0 if sleeper else 0.0,
-            ]
-        )
-        self.reset(initial)
+        if self.contact_law == "linear" and not k_lin > 0.0:
+            raise ValueError("the linear contact law needs a stiffness > 0 (static load 0 N?)")
+        self._params[:] = [
+            wheel.mass,
+            contact.hertz_constant,
+            1.0 if self.contact_law == "linear" else 0.0,
+            k_lin,
+            p_ref,
+            (p_ref / contact.hertz_constant) ** (2.0 / 3.0),
+            1.0 if self.coupling == "displacement" else 0.0,
+            1.0 if self.sleeper else 0.0,
+        ]
+        self.wheel, self.contact = wheel, contact
 
     @property
     def linear_stiffness(self) -> float:

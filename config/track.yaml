@@ -1,0 +1,46 @@
+# Parameters of track_node and their defaults (ros2 run wheelrail_ros track_node
+#   --ros-args --params-file config/track.yaml). SI units; vertical values in messages
+# are z up (REP 103). Read-only parameters need a restart (they fix the Green matrix
+# or the stepper's structure).
+track_node:
+  ros__parameters:
+    # Green matrix .npz from `wheelrail precompute`; empty: the built-in default from the cache (computed on first use) (read-only)
+    green_matrix_file: ""
+    # track preset (uic60, uic60-inhibitive-pad) or a YAML file (read-only)
+    track: "uic60"
+    # wheel speed V, m/s; must equal the matrix file's (0: take the file's) (read-only)
+    speed: 24.0
+    # time step, s; must equal the matrix file's (0: take the file's) (read-only)
+    dt: 2.5e-05
+    # Green function memory T, s (0: take the file's) (read-only)
+    memory: 0.1
+    # wheel and unsprung mass M_w, kg
+    wheel_mass: 550.0
+    # static wheel load P0, N, until a static_load message
+    static_load: 100000.0
+    # Hertz constant C_H, N/m^1.5
+    hertz_constant: 118600000000.0
+    # hertz or linear (about the static point) (read-only)
+    contact_law: "hertz"
+    # k_H for the linear law, N/m (0: Hertz tangent at P0) (read-only)
+    linear_stiffness: 0.0
+    # wheel (mass inside) or displacement (z_w is an input) (read-only)
+    coupling: "wheel"
+    # rest (the paper's) or preloaded (read-only)
+    initial_state: "preloaded"
+    # contact position at t = 0, m (0: above a sleeper) (read-only)
+    start_position: 0.0
+    # timer or lockstep (read-only)
+    stepping_mode: "timer"
+    # steps of dt per timer tick (without use_sim_time)
+    steps_per_tick: 400
+    # timer ticks per second, Hz
+    tick_rate: 100.0
+    # frame of the published messages (x along the track, z up)
+    frame_id: "rail"
+    # CSV of x, z_r (m, z_r positive for a dip) evaluated at every sub-step; empty: none (read-only)
+    irregularity_profile: ""
+    # allowed wheel_position mismatch, m
+    position_tolerance: 0.001
+    # period of /diagnostics, s (read-only)
+    diagnostics_period: 1.0

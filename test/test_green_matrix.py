@@ -1,0 +1,444 @@
+"""The track Green matrix of section 4 (eqs. 31-34), its file format and its cache.
+
+Most tests use a CHEAP matrix (24 m/s, dt = 0.1 ms: N_g = 250 rows; memory
+20 ms: N_t = 201 lags; band limit 1000 Hz, df 4 Hz, 10 nodes), which costs
+about 0.3-0.5 s, instead of the default 1000 x 4001 matrix (~12 s). Measured
+numbers quoted in comments come from runs of these functions.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import time
+import zipfile
+
+import numpy as np
+import pytest
+
+from wheelrail_ros import green_matrix as gm
+from wheelrail_ros import impulse, parameters
+from wheelrail_ros.track import PeriodicTrack
+
+CHEAP = gm.GreenMatrixSettings(speed=24, dt=1e-4, memory=0.02, fmax_hz=1000, df_hz=4, nodes=10)
+D = 0.6
+
+
+@pytest.fixture(scope="module")
+def track():
+    return parameters.load("uic60").track
+
+
+COST: dict[str, float] = {}
+
+
+@pytest.fixture(scope="module")
+def cheap(track):
+    start = time.perf_counter()
+    matrix = gm.compute_green_matrix(track, CHEAP)
+    COST["cheap"] = time.perf_counter() - start
+    return matrix
+
+
+@pytest.fixture(scope="module")
+def cheap_file(cheap, tmp_path_factory):
+    path = tmp_path_factory.mktemp("green") / "cheap.npz"
+    cheap.save(path)
+    return path
+
+
+def _direct(track, settings, i, j, sleeper=False):
+    """real_green_function at entries (i, j) of the matrix, computed one by one."""
+    v, dt = settings.speed, settings.dt
+    i, j = np.asarray(i), np.asarray(j)
+    x = i * v * dt
+    xi = x - v * j * dt
+    t = j * dt
+    if sleeper:
+        near = np.where(i >= round(D / (v * dt)) / 2, D, 0.0)
+        g = impulse.real_green_function(
+            track, near, xi, t, sleeper=True, fmax_hz=settings.fmax_hz, df_hz=settings.df_hz
+        )
+    else:
+        g = impulse.real_green_function(
+            track, x, xi, t, fmax_hz=settings.fmax_hz, df_hz=settings.df_hz
+        )
+    return np.diagonal(g)  # g[k, k]: time t_k at entry k
+
+
+# ------------------------------------------------------------------ the matrix
+
+
+def test_cheap_cost_and_shape(track, cheap):
+    # Measured 0.3-0.5 s on 2 cores; the bound catches a 10x regression.
+    assert COST["cheap"] < 5.0
+    assert cheap.rail.shape == cheap.sleeper.shape == (250, 201)
+    assert (cheap.n_positions, cheap.n_lags) == (250, 201)
+    np.testing.assert_allclose(cheap.positions, np.arange(250) * 24 * 1e-4)
+    np.testing.assert_allclose(cheap.lags, np.arange(201) * 1e-4)
+    assert cheap.rail.dtype == cheap.sleeper.dtype == np.float64
+    assert np.all(np.isfinite(cheap.rail)) and np.all(np.isfinite(cheap.sleeper))
+
+
+def test_default_shape_without_computing(track):
+    # The paper's matrix: 24 m/s, 25 us, 0.1 s -> 1000 x 4001 (32 MB per matrix).
+    assert gm.GreenMatrixSettings().shape(D) == (1000, 4001)
+    assert gm.GreenMatrixSettings(speed=12).shape(D) == (2000, 4001)
+
+
+def test_rail_entries_equal_direct_green_function(track, cheap):
+    # Measured: max error 1.4e-6 of the peak at 30 random entries (nodes 10,
+    # band limit 1000 Hz); the author measured 5.3e-5 (nodes 12) and 1.1e-7
+    # (nodes 16) with the default band limit.
+    rng = np.random.default_rng(1)
+    i = rng.integers(0, cheap.n_positions, 40)
+    j = rng.integers(0, cheap.n_lags, 40)
+    i[:4], j[:4] = [0, 249, 125, 1], [0, 0, 200, 57]  # corners and a first-bay lag
+    exact = _direct(track, CHEAP, i, j)
+    peak = np.abs(cheap.rail).max()
+    assert np.abs(cheap.rail[i, j] - exact).max() < 2e-5 * peak
+
+
+def test_row_zero_is_exact_above_sleeper(track, cheap):
+    # Row 0 (x = 0, above a sleeper) is a Chebyshev-Lobatto node: no interpolation
+    # in x. Measured 1.2e-9 of the peak against the directly computed values.
+    exact = _direct(track, CHEAP, np.zeros(cheap.n_lags, int), np.arange(cheap.n_lags))
+    assert np.abs(cheap.rail[0] - exact).max() < 1e-7 * np.abs(cheap.rail).max()
+    # Periodicity (eq. 34): the contact point at x = d is row 0 again.
+    lag = np.arange(cheap.n_lags)
+    shifted = impulse.real_green_function(
+        track, np.full(lag.size, D), D - 24 * lag * 1e-4, lag * 1e-4, fmax_hz=1000, df_hz=4
+    )
+    np.testing.assert_allclose(np.diagonal(shifted), exact, rtol=0, atol=1e-9 * exact.max())
+
+
+def test_sleeper_entries_equal_direct_green_function(track, cheap):
+    # Measured 1e-10 of the peak: the sleeper is at a node, only xi is interpolated.
+    rng = np.random.default_rng(2)
+    i = rng.integers(0, cheap.n_positions, 40)
+    j = rng.integers(0, cheap.n_lags, 40)
+    i[:4], j[:4] = [0, 124, 125, 249], [0, 3, 3, 200]  # either side of the mid-span switch
+    exact = _direct(track, CHEAP, i, j, sleeper=True)
+    assert np.abs(cheap.sleeper[i, j] - exact).max() < 1e-6 * np.abs(cheap.sleeper).max()
+
+
+def test_drive_point_lag_zero(track, cheap):
+    # Lag 0 is the drive point g(x, x, 0) for every row: equal above both sleepers.
+    exact = impulse.real_green_function(track, cheap.positions, cheap.positions, [0.0], **_f())
+    np.testing.assert_allclose(cheap.rail[:, 0], exact[0], rtol=0, atol=2e-5 * exact.max())
+
+
+def _f(settings=CHEAP):
+    return {"fmax_hz": settings.fmax_hz, "df_hz": settings.df_hz}
+
+
+def test_static_moving_load(track):
+    # A slowly moving unit load: the time integral of row i is the static
+    # deflection under the load. Eq. (40) with a constant force is the
+    # trapezoid rule in the lag (half weight at lag 0 and at T). Measured
+    # (trapezoid vs PeriodicTrack at 0 Hz, max over the rows):
+    #   2.4 m/s, dt 1 ms, T 0.4 s, band 400 Hz: 1.7e-4
+    #   6 m/s, dt 0.1 ms, T 0.1 s, band 1000 Hz: 4.3e-4
+    #   24 m/s, dt 0.1 ms, T 0.1 s: 2.8e-3 (the moving load is no longer static),
+    #   24 m/s, T 0.02 s: 2.9e-2 (memory too short).
+    # The plain sum_j rail[i, j] dt overshoots by 0.5 g(x, x, 0) dt: 3.8 % at dt 0.1 ms,
+    # 29 % at dt 1 ms.
+    settings = gm.GreenMatrixSettings(
+        speed=2.4, dt=1e-3, memory=0.4, fmax_hz=400, df_hz=1, nodes=10
+    )
+    m = gm.compute_green_matrix(track, settings)
+    assert m.rail.shape == (250, 401)
+    static = PeriodicTrack(track, [0.0]).rail_response(m.positions, m.positions)[0, :, 1].real
+    dt = settings.dt
+    rect = m.rail.sum(axis=1) * dt
+    trap = rect - 0.5 * dt * (m.rail[:, 0] + m.rail[:, -1])
+    assert np.abs(trap / static - 1).max() < 1e-3
+    # The rectangle sum's bias is half the lag-0 term, nothing else.
+    np.testing.assert_allclose(rect - trap, 0.5 * dt * (m.rail[:, 0] + m.rail[:, -1]))
+    assert np.abs(rect / static - 1).max() > 0.1
+    # Static deflection is larger at mid span than above the sleeper, as the matrix shows.
+    assert trap[125] > trap[0]
+
+
+def test_memory_matters_for_statics(track, cheap):
+    # The cheap matrix (T = 20 ms) misses the slow tail: its trapezoid sums are
+    # off by up to 3 %, against 0.3 % with T = 0.1 s (the 24 m/s moving-load
+    # effect). A check that the tail of the memory carries the static deflection.
+    long = gm.compute_green_matrix(track, dataclasses.replace(CHEAP, memory=0.1))
+    static = PeriodicTrack(track, [0.0]).rail_response(long.positions, long.positions)
+    static = static[0, :, 1].real
+
+    def trap(m):
+        return CHEAP.dt * (m.rail.sum(axis=1) - 0.5 * (m.rail[:, 0] + m.rail[:, -1]))
+
+    np.testing.assert_array_equal(long.rail[:, : cheap.n_lags], cheap.rail)
+    assert np.abs(trap(long) / static - 1).max() < 5e-3
+    assert np.abs(trap(cheap) / static - 1).max() > 1e-2
+
+
+def test_progress_callback(track):
+    calls = []
+    gm.compute_green_matrix(
+        track,
+        dataclasses.replace(CHEAP, memory=0.002),
+        progress=lambda stage, fraction: calls.append((stage, fraction)),
+    )
+    fractions = [f for _, f in calls]
+    assert calls[0] == ("receptance", 0.0) and calls[-1] == ("done", 1.0)
+    assert fractions == sorted(fractions) and all(0.0 <= f <= 1.0 for f in fractions)
+    assert {"rail", "sleeper"} <= {s for s, _ in calls}
+
+
+# ------------------------------------------------------------------ settings
+
+
+@pytest.mark.parametrize(
+    "kw",
+    [
+        {"speed": -24},
+        {"speed": 0},
+        {"dt": float("nan")},
+        {"memory": 0.10001},
+        {"fmax_hz": 20000.0},
+        {"nodes": 3},
+        {"nodes": 10.5},
+        {"speed": True},
+        {"df_hz": "2"},
+    ],
+    ids=["negative-speed", "zero-speed", "nan-dt", "memory", "nyquist", "nodes", "nodes-float",
+         "bool", "string"],
+)  # fmt: skip
+def test_settings_refused(kw):
+    with pytest.raises(parameters.ParameterError):
+        gm.GreenMatrixSettings(**kw)
+
+
+def test_non_whole_rows_refused():
+    settings = gm.GreenMatrixSettings(dt=3.2e-5, memory=0.1)  # d/(V dt) = 781.25
+    with pytest.raises(parameters.ParameterError, match="whole"):
+        settings.shape(D)
+
+
+# ------------------------------------------------------------------ the file
+
+
+def test_round_trip(track, cheap, cheap_file):
+    loaded = gm.load_green_matrix(cheap_file, track, CHEAP)
+    np.testing.assert_array_equal(loaded.rail, cheap.rail)
+    np.testing.assert_array_equal(loaded.sleeper, cheap.sleeper)
+    assert loaded.settings == CHEAP
+    assert parameters.parameter_hash(loaded.track) == parameters.parameter_hash(track)
+    assert loaded.track == track
+    # Without the expected values, the file alone is enough.
+    alone = gm.load_green_matrix(cheap_file)
+    assert alone.settings == CHEAP and alone.rail.shape == (250, 201)
+
+
+def test_file_has_no_object_arrays(cheap_file):
+    with np.load(cheap_file, allow_pickle=False) as npz:
+        assert set(npz.files) == {
+            "metadata_json", "metadata_sha256", "content_sha256", "rail", "sleeper",
+        }  # fmt: skip
+        for name in npz.files:
+            assert npz[name].dtype != object
+        meta = json.loads(str(npz["metadata_json"]))
+    assert meta["format"] == gm.FORMAT_NAME and meta["version"] == gm.FORMAT_VERSION
+    assert meta["shape"] == [250, 201]
+    assert meta["settings"]["nodes"] == 10
+    assert meta["units"]["rail"] == "m/(N s)"
+
+
+def _rewrite(src, dst, **changes):
+    """Copy an npz, replacing some members (hashes are NOT updated unless given)."""
+    with np.load(src, allow_pickle=False) as npz:
+        members = {k: npz[k] for k in npz.files}
+    members.update(changes)
+    np.savez(dst, **members)
+
+
+def _refused(path, *patterns, **kw):
+    with pytest.raises(gm.GreenMatrixFileError) as info:
+        gm.load_green_matrix(path, **kw)
+    message = str(info.value)
+    assert str(path) in message, message
+    for pattern in patterns:
+        assert pattern in message, message
+    return message
+
+
+def test_refuses_missing_file(tmp_path):
+    _refused(tmp_path / "nothing.npz", "no such file")
+
+
+def test_refuses_truncated_file(cheap_file, tmp_path):
+    data = cheap_file.read_bytes()
+    path = tmp_path / "truncated.npz"
+    path.write_bytes(data[: len(data) // 2])
+    _refused(path, "truncated or corrupt")
+
+
+def test_refuses_random_bytes(tmp_path):
+    path = tmp_path / "random.npz"
+    path.write_bytes(np.random.default_rng(0).bytes(100_000))
+    _refused(path, "truncated or corrupt")
+
+
+def test_refuses_empty_file(tmp_path):
+    path = tmp_path / "empty.npz"
+    path.write_bytes(b"")
+    _refused(path, "corrupt")
+
+
+def test_refuses_foreign_npz(tmp_path):
+    path = tmp_path / "foreign.npz"
+    np.savez(path, rail=np.zeros((3, 3)), something=np.arange(3))
+    _refused(path, "not a wheelrail_ros Green matrix", "metadata_json")
+
+
+def test_refuses_foreign_format_name(cheap_file, tmp_path):
+    with np.load(cheap_file) as npz:
+        meta = json.loads(str(npz["metadata_json"]))
+    meta["format"] = "someone-else/matrix"
+    text = json.dumps(meta, sort_keys=True)
+    path = tmp_path / "format.npz"
+    _rewrite(cheap_file, path, metadata_json=np.array(text),
+             metadata_sha256=np.array(gm._sha256(text.encode())))  # fmt: skip
+    _refused(path, "foreign file")
+
+
+def test_refuses_other_version(cheap_file, tmp_path):
+    with np.load(cheap_file) as npz:
+        meta = json.loads(str(npz["metadata_json"]))
+    meta["version"] = gm.FORMAT_VERSION + 1
+    text = json.dumps(meta, sort_keys=True)
+    path = tmp_path / "version.npz"
+    _rewrite(cheap_file, path, metadata_json=np.array(text),
+             metadata_sha256=np.array(gm._sha256(text.encode())))  # fmt: skip
+    _refused(path, "format version", "wheelrail precompute")
+
+
+def test_refuses_flipped_bytes_in_rail(cheap_file, tmp_path):
+    # Flip bytes inside the stored rail array, in place: the zip CRC or the
+    # content hash catches it; either way the file is refused as corrupt.
+    data = bytearray(cheap_file.read_bytes())
+    with zipfile.ZipFile(cheap_file) as z:
+        info = z.getinfo("rail.npy")
+        assert info.compress_type == zipfile.ZIP_STORED
+    start = info.header_offset + 30 + len(info.filename) + len(info.extra)
+    middle = start + info.file_size // 2
+    data[middle : middle + 8] = bytes(b ^ 0xFF for b in data[middle : middle + 8])
+    path = tmp_path / "flipped.npz"
+    path.write_bytes(bytes(data))
+    _refused(path, "corrupt")
+
+
+def test_refuses_modified_rail_content(cheap, cheap_file, tmp_path):
+    # The same change written as a valid zip (CRC updated): only the content hash sees it.
+    rail = cheap.rail.copy()
+    rail[17, 33] *= 1.0 + 1e-12
+    path = tmp_path / "content.npz"
+    _rewrite(cheap_file, path, rail=rail)
+    _refused(path, "matrix data does not match its hash")
+
+
+def test_refuses_edited_metadata(cheap_file, tmp_path):
+    with np.load(cheap_file) as npz:
+        meta = json.loads(str(npz["metadata_json"]))
+    meta["settings"]["speed"] = 12.0
+    path = tmp_path / "meta.npz"
+    _rewrite(cheap_file, path, metadata_json=np.array(json.dumps(meta, sort_keys=True)))
+    _refused(path, "metadata does not match its hash")
+
+
+def test_refuses_other_track_as_stale(track, cheap_file):
+    other = dataclasses.replace(
+        track, pad=dataclasses.replace(track.pad, stiffness_z=1.01 * track.pad.stiffness_z)
+    )
+    _refused(cheap_file, "stale", "pad.stiffness_z", track=other)
+
+
+@pytest.mark.parametrize(
+    ("field", "value"), [("speed", 12.0), ("nodes", 12), ("df_hz", 2.0), ("memory", 0.01)]
+)
+def test_refuses_other_settings_as_stale(track, cheap_file, field, value):
+    other = dataclasses.replace(CHEAP, **{field: value})
+    _refused(cheap_file, "stale", field, track=track, settings=other)
+
+
+def test_save_is_atomic_and_leaves_no_temporaries(cheap, tmp_path):
+    path = tmp_path / "m.npz"
+    cheap.save(path)
+    cheap.save(path)  # overwrite
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["m.npz"]
+    gm.load_green_matrix(path, cheap.track, CHEAP)
+
+
+# ------------------------------------------------------------------ the cache
+
+
+def test_default_cache_dir(monkeypatch, tmp_path):
+    monkeypatch.setenv("WHEELRAIL_CACHE_DIR", str(tmp_path / "w"))
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "x"))
+    assert gm.default_cache_dir() == tmp_path / "w"
+    monkeypatch.delenv("WHEELRAIL_CACHE_DIR")
+    assert gm.default_cache_dir() == tmp_path / "x" / "wheelrail_ros"
+    monkeypatch.delenv("XDG_CACHE_HOME")
+    monkeypatch.setenv("HOME", str(tmp_path / "h"))
+    assert gm.default_cache_dir() == tmp_path / "h" / ".cache" / "wheelrail_ros"
+
+
+def test_settings_hash_identifies_track_and_settings(track):
+    h = gm.settings_hash(track, CHEAP)
+    assert h == gm.settings_hash(track, dataclasses.replace(CHEAP))
+    assert h != gm.settings_hash(track, dataclasses.replace(CHEAP, nodes=11))
+    other = dataclasses.replace(track, ballast=dataclasses.replace(track.ballast))
+    assert h == gm.settings_hash(other, CHEAP)
+
+
+def test_cache_computes_once_then_reuses(track, monkeypatch, tmp_path):
+    monkeypatch.setenv("WHEELRAIL_CACHE_DIR", str(tmp_path / "cache"))
+    calls = []
+
+    def progress(stage, fraction):
+        calls.append(stage)
+
+    first, path = gm.cached_green_matrix(track, CHEAP, progress=progress)
+    assert path.parent == tmp_path / "cache" and path.is_file()
+    assert calls, "the first call computes"
+    mtime = path.stat().st_mtime_ns
+    calls.clear()
+    start = time.perf_counter()
+    second, path2 = gm.cached_green_matrix(track, CHEAP, progress=progress)
+    elapsed = time.perf_counter() - start
+    assert path2 == path and calls == []  # loaded, not computed
+    assert path.stat().st_mtime_ns == mtime
+    assert elapsed < 0.5
+    np.testing.assert_array_equal(second.rail, first.rail)
+    # Other settings: another file, next to the first.
+    _, path3 = gm.cached_green_matrix(track, dataclasses.replace(CHEAP, memory=0.002))
+    assert path3 != path and path3.parent == path.parent
+
+
+def test_cache_recomputes_a_corrupt_file(track, tmp_path):
+    first, path = gm.cached_green_matrix(track, CHEAP, cache_dir=tmp_path)
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) // 3])
+    calls = []
+    again, path2 = gm.cached_green_matrix(
+        track, CHEAP, cache_dir=tmp_path, progress=lambda s, f: calls.append(s)
+    )
+    assert path2 == path and calls  # recomputed
+    np.testing.assert_array_equal(again.rail, first.rail)
+    gm.load_green_matrix(path, track, CHEAP)  # and the file is whole again
+    assert os.path.getsize(path) == len(data)
+
+
+def test_saved_file_respects_umask(cheap, tmp_path):
+    old = os.umask(0o022)
+    try:
+        path = tmp_path / "mode.npz"
+        cheap.save(path)
+    finally:
+        os.umask(old)
+    assert path.stat().st_mode & 0o777 == 0o644

@@ -1,0 +1,364 @@
+"""The installed track_node, started as `ros2 run` would, talked to over ROS 2.
+
+Each test starts the executable found through the ament index
+(<prefix>/lib/wheelrail_ros/track_node) as a separate process, on the
+ROS_DOMAIN_ID that ./scripts/test.sh gave this run, with discovery limited to
+localhost.
+"""
+
+import math
+import os
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+from geometry_msgs.msg import PointStamped, WrenchStamped  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
+from rclpy.time import Time  # noqa: E402
+from rosgraph_msgs.msg import Clock  # noqa: E402
+from std_msgs.msg import Float64  # noqa: E402
+
+from wheelrail_ros import parameters  # noqa: E402
+from wheelrail_ros.excitation import Indentation, Profile  # noqa: E402
+from wheelrail_ros.green_matrix import (  # noqa: E402
+    GreenMatrixSettings,
+    compute_green_matrix,
+    load_green_matrix,
+)
+from wheelrail_ros.stepper import Stepper  # noqa: E402
+from wheelrail_ros.track_node import PARAMETERS  # noqa: E402
+
+pytestmark = pytest.mark.skipif(
+    not os.environ.get("AMENT_PREFIX_PATH"),
+    reason="AMENT_PREFIX_PATH is unset (run through ./scripts/test.sh)",
+)
+
+CHEAP = GreenMatrixSettings(speed=24.0, dt=1e-4, memory=0.05, fmax_hz=2000.0, df_hz=4.0, nodes=10)
+QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+MODEL = parameters.preset("uic60")
+
+
+@pytest.fixture(scope="module")
+def matrix_file(tmp_path_factory):
+    path = tmp_path_factory.mktemp("green") / "cheap.npz"
+    compute_green_matrix(MODEL.track, CHEAP).save(path)
+    return path
+
+
+@pytest.fixture(scope="module")
+def executable():
+    from ament_index_python.packages import get_package_prefix
+
+    exe = Path(get_package_prefix("wheelrail_ros")) / "lib" / "wheelrail_ros" / "track_node"
+    assert exe.is_file() and os.access(exe, os.X_OK)
+    return exe
+
+
+@pytest.fixture(scope="module")
+def client():
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    rclpy.init()
+    node = Node("test_client")
+    yield node
+    node.destroy_node()
+    rclpy.shutdown()
+
+
+class Running:
+    """A track_node process and the client's endpoints to it."""
+
+    def __init__(self, executable, client, params, tmp_path):
+        args = [str(executable), "--ros-args"]
+        for key, value in params.items():
+            args += ["-p", f"{key}:={value}"]
+        self.log = open(tmp_path / "node.log", "w+")  # noqa: SIM115
+        self.proc = subprocess.Popen(args, stdout=self.log, stderr=subprocess.STDOUT)
+        self.client = client
+        self.forces, self.rails, self.wheels, self.diagnostics = [], [], [], []
+        self.subs = [
+            client.create_subscription(WrenchStamped, "contact_force", self.forces.append, QOS),
+            client.create_subscription(PointStamped, "rail_displacement", self.rails.append, QOS),
+            client.create_subscription(PointStamped, "wheel_displacement", self.wheels.append,
+                                       QOS),
+            client.create_subscription(DiagnosticArray, "/diagnostics", self.diagnostics.append,
+                                       10),
+        ]
+        self.pubs = {}
+
+    def publisher(self, kind, topic):
+        if topic not in self.pubs:
+            self.pubs[topic] = self.client.create_publisher(kind, topic, QOS)
+        return self.pubs[topic]
+
+    def wait_for(self, condition, timeout=30.0):
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if condition():
+                return True
+            assert self.proc.poll() is None, f"track_node died:\n{self.output()}"
+            rclpy.spin_once(self.client, timeout_sec=0.05)
+        return False
+
+    def wait_ready(self, topic="wheel_position"):
+        ok = self.wait_for(lambda: self.client.count_subscribers(topic) > 0
+                           and self.client.count_publishers("contact_force") > 0, 60.0)
+        assert ok, f"track_node did not come up:\n{self.output()}"
+        # Let discovery settle both ways before the first message.
+        self.wait_for(lambda: False, 0.5)
+
+    def output(self):
+        self.log.flush()
+        self.log.seek(0)
+        return self.log.read()
+
+    def stop(self):
+        for sub in self.subs:
+            self.client.destroy_subscription(sub)
+        for pub in self.pubs.values():
+            self.client.destroy_publisher(pub)
+        if self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                code = self.proc.wait(20)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                raise
+            assert code == 0, self.output()
+        self.log.close()
+
+
+@pytest.fixture
+def start(executable, client, tmp_path):
+    running = []
+
+    def _start(**params):
+        node = Running(executable, client, params, tmp_path)
+        running.append(node)
+        return node
+
+    yield _start
+    for node in running:
+        node.stop()
+
+
+def _base(matrix_file, **extra):
+    params = {"green_matrix_file": str(matrix_file), "speed": 0.0, "dt": 0.0, "memory": 0.0}
+    params.update(extra)
+    return params
+
+
+def _stamp(t):
+    return Time(seconds=t).to_msg()
+
+
+def _request(node, t, x, topic="wheel_position", z=0.0):
+    msg = PointStamped()
+    msg.header.stamp = _stamp(t)
+    msg.point.x = x
+    msg.point.z = z
+    node.publisher(PointStamped, topic).publish(msg)
+
+
+def test_lockstep_forces_equal_the_batch_stepper(start, matrix_file, tmp_path):
+    # A wheel flat given as a profile, evaluated per sub-step, and a constant roughness.
+    flat = Indentation(depth=0.35e-3, length=0.06, centre=0.3)
+    xs = np.linspace(-1.0, 5.0, 6001)
+    profile = tmp_path / "flat.csv"
+    np.savetxt(profile, np.c_[xs, flat(xs)], delimiter=",", header="x_m,z_r_m")
+    node = start(**_base(matrix_file, stepping_mode="lockstep", initial_state="preloaded",
+                         irregularity_profile=str(profile)))
+    node.wait_ready()
+    node.publisher(Float64, "roughness").publish(Float64(data=-2e-6))  # z up: a 2 um dip
+    node.wait_for(lambda: False, 0.5)
+    dt, block, n_requests = CHEAP.dt, 7, 30
+    for k in range(1, n_requests + 1):
+        t = k * block * dt
+        _request(node, t, 24.0 * t)
+    assert node.wait_for(lambda: min(len(node.forces), len(node.rails), len(node.wheels))
+                         >= n_requests, 30.0), node.output()
+
+    green = load_green_matrix(matrix_file)
+    batch = Stepper(green, MODEL.wheel, MODEL.contact, initial="preloaded")
+    x = batch.positions(n_requests * block)
+    out = batch.advance(roughness=2e-6 + Profile(tuple(xs), tuple(flat(xs)))(x))
+    expected = out["force"][block - 1 :: block]
+    got = np.array([m.wrench.force.z for m in node.forces[:n_requests]])
+    stamps = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
+                       for m in node.forces[:n_requests]])
+    np.testing.assert_allclose(stamps, np.arange(1, n_requests + 1) * block * dt, atol=1e-9)
+    np.testing.assert_allclose(got, expected, rtol=1e-9)
+    assert out["force"].max() > 1.2e5 and got.max() > 1.05e5  # the impact is in the run
+    rail = np.array([m.point.z for m in node.rails[:n_requests]])
+    np.testing.assert_allclose(rail, -out["rail_displacement"][block - 1 :: block], rtol=1e-9)
+    wheel = np.array([m.point.z for m in node.wheels[:n_requests]])
+    np.testing.assert_allclose(wheel, -out["wheel_displacement"][block - 1 :: block], rtol=1e-9)
+
+
+def test_lockstep_displacement_coupling_equals_the_batch_stepper(start, matrix_file):
+    node = start(**_base(matrix_file, stepping_mode="lockstep", coupling="displacement",
+                         initial_state="preloaded"))
+    node.wait_ready("wheel_displacement")
+    green = load_green_matrix(matrix_file)
+    batch = Stepper(green, MODEL.wheel, MODEL.contact, coupling="displacement",
+                    initial="preloaded")
+    z0 = batch.wheel_displacement
+    block, n_requests = 5, 20
+    targets = z0 + 20e-6 * np.sin(np.arange(1, n_requests + 1) * 0.7)
+    for k, z in enumerate(targets, start=1):
+        _request(node, k * block * CHEAP.dt, 0.0, topic="wheel_displacement", z=-z)
+    assert node.wait_for(lambda: len(node.forces) >= n_requests, 30.0), node.output()
+    # The node interpolates z_w linearly over the sub-steps of each request.
+    path = np.concatenate([[z0], targets])
+    per_step = np.concatenate(
+        [a + (b - a) * np.arange(1, block + 1) / block for a, b in zip(path[:-1], path[1:],
+                                                                       strict=True)]
+    )
+    out = batch.advance(wheel_displacement=per_step)
+    got = np.array([m.wrench.force.z for m in node.forces[:n_requests]])
+    np.testing.assert_allclose(got, out["force"][block - 1 :: block], rtol=1e-9)
+    # Displacement coupling: the wheel belongs to the vehicle, the node does not publish it.
+    assert node.client.count_publishers("wheel_displacement") == 1  # the test's own
+
+
+def test_timer_mode_publishes_at_the_tick_rate(start, matrix_file):
+    node = start(**_base(matrix_file, stepping_mode="timer", tick_rate=20.0, steps_per_tick=10))
+    node.wait_ready()
+    node.wait_for(lambda: len(node.forces) > 0, 30.0)
+    first = len(node.forces)
+    t0 = time.monotonic()
+    node.wait_for(lambda: False, 2.0)
+    rate = (len(node.forces) - first) / (time.monotonic() - t0)
+    assert 12.0 < rate < 28.0, rate
+    # Each tick is 10 steps of 0.1 ms: positions advance by 24 m/s * 1 ms per message.
+    xs = np.array([m.point.x for m in node.rails[-10:]])
+    np.testing.assert_allclose(np.diff(xs), 24.0 * 1e-3, rtol=1e-9)
+
+
+def test_sim_time_advances_by_the_clock_delta(start, matrix_file):
+    node = start(**_base(matrix_file, stepping_mode="timer", tick_rate=100.0,
+                         use_sim_time="true"))
+    node.wait_ready()
+    clock = node.publisher(Clock, "/clock")
+    for t in (0.0, 0.001, 0.051):  # a 50 ms jump arrives as one /clock message
+        clock.publish(Clock(clock=_stamp(t)))
+        node.wait_for(lambda: False, 0.4)
+    assert node.wait_for(lambda: node.rails and abs(node.rails[-1].point.x - 24 * 0.051) < 1e-9,
+                         10.0), [m.point.x for m in node.rails]
+
+
+def _diagnostic(node, key):
+    for msg in reversed(node.diagnostics):
+        for status in msg.status:
+            for kv in status.values:
+                if kv.key == key:
+                    return kv.value
+    return None
+
+
+def test_bad_inputs_are_rejected_and_the_node_survives(start, matrix_file):
+    node = start(**_base(matrix_file, stepping_mode="lockstep", diagnostics_period=0.2))
+    node.wait_ready()
+    node.publisher(Float64, "roughness").publish(Float64(data=math.nan))
+    node.publisher(Float64, "static_load").publish(Float64(data=math.inf))
+    node.publisher(Float64, "static_load").publish(Float64(data=-5.0))
+    _request(node, 0.001, 24 * 0.001)
+    assert node.wait_for(lambda: len(node.forces) >= 1)
+    _request(node, 0.002, 24 * 0.0005)  # the position goes backwards
+    _request(node, 0.0005, 24 * 0.002)  # the time goes backwards
+    _request(node, 0.002, math.nan)
+    _request(node, 0.003, 24 * 0.003 + 0.5)  # wrong speed: a mismatch, still advanced
+    assert node.wait_for(lambda: len(node.forces) >= 2)
+    node.wait_for(lambda: False, 0.5)
+    assert node.proc.poll() is None
+    assert node.wait_for(lambda: int(_diagnostic(node, "rejected_inputs") or 0) >= 6, 5.0)
+    assert int(_diagnostic(node, "speed_mismatch")) >= 1
+    text = node.output()
+    # One log line a second per kind of problem; every rejection is counted above.
+    for needle in ("roughness nan is not finite", "static_load inf",
+                   "goes backwards", "before the simulated time", "speed mismatch"):
+        assert needle in text, (needle, text)
+    # Still working: a valid request (ahead of the last accepted position) is answered.
+    _request(node, 0.004, 24 * 0.004 + 0.5)
+    assert node.wait_for(lambda: len(node.forces) >= 3)
+    assert math.isfinite(node.forces[-1].wrench.force.z)
+    stamps = [m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in node.forces]
+    assert stamps[-1] == pytest.approx(0.004)
+
+
+def test_parameters_are_listed_and_validated(start, matrix_file, client):
+    from rclpy.parameter import Parameter
+    from rclpy.parameter_client import AsyncParameterClient
+
+    node = start(**_base(matrix_file, stepping_mode="lockstep"))
+    node.wait_ready()
+    params = AsyncParameterClient(client, "track_node")
+    assert params.wait_for_services(timeout_sec=20.0)
+
+    def call(future):
+        assert node.wait_for(future.done, 20.0)
+        return future.result()
+
+    names = set(call(params.list_parameters()).result.names)
+    assert set(PARAMETERS) <= names
+    results = call(params.set_parameters([Parameter("speed", value=30.0)])).results
+    assert not results[0].successful and "read-only" in results[0].reason
+    results = call(params.set_parameters([Parameter("wheel_mass", value=-1.0)])).results
+    assert not results[0].successful
+    results = call(params.set_parameters([Parameter("static_load", value=90e3),
+                                          Parameter("hertz_constant", value=28.35e10)])).results
+    assert all(r.successful for r in results)
+    values = call(params.get_parameters(["static_load", "hertz_constant"])).values
+    assert [v.double_value for v in values] == [90e3, 28.35e10]
+
+
+@pytest.mark.parametrize(
+    "params, needle",
+    [
+        ({"green_matrix_file": "/nonexistent/green.npz"}, "no such file"),
+        ({"track": "uic60-inhibitive-pad"}, "stale"),
+        ({"speed": 30.0}, "does not match the Green matrix"),
+        ({"coupling": "sideways"}, "coupling must be one of"),
+        ({"track": "nope"}, "nope"),
+    ],
+)
+def test_startup_errors_exit_nonzero_with_the_reason(executable, matrix_file, params, needle):
+    args = {**_base(matrix_file), **params}
+    cmd = [str(executable), "--ros-args"]
+    for key, value in args.items():
+        cmd += ["-p", f"{key}:={value}"]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 1, proc.stderr
+    assert needle in proc.stderr
+    assert "Traceback" not in proc.stderr
+
+
+def test_config_yaml_lists_every_parameter_with_its_default():
+    import yaml
+    from ament_index_python.packages import get_package_share_directory
+
+    path = Path(get_package_share_directory("wheelrail_ros")) / "config" / "track.yaml"
+    values = yaml.safe_load(path.read_text())["track_node"]["ros__parameters"]
+    assert set(values) == set(PARAMETERS)
+    for name, (default, *_rest) in PARAMETERS.items():
+        assert values[name] == default, name
+
+
+def test_launch_file_is_installed_and_starts_track_node():
+    import ast
+
+    from ament_index_python.packages import get_package_share_directory
+
+    path = Path(get_package_share_directory("wheelrail_ros")) / "launch" / "track.launch.py"
+    tree = ast.parse(path.read_text())
+    calls = {n.func.id: n for n in ast.walk(tree) if isinstance(n, ast.Call)
+             and isinstance(n.func, ast.Name)}
+    keywords = {k.arg: k.value.value for k in calls["Node"].keywords
+                if isinstance(k.value, ast.Constant)}
+    assert keywords["package"] == "wheelrail_ros"
+    assert keywords["executable"] == "track_node"
