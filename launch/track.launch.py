@@ -1,13 +1,14 @@
 """Launch track_node with the defaults of config/track.yaml.
 
-    ros2 launch wheelrail_ros track.launch.py [params_file:=FILE] [use_sim_time:=true]
+ros2 launch wheelrail_ros track.launch.py [params_file:=FILE] [use_sim_time:=true]
 """
 
-from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument
 from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
 from launch_ros.actions import Node
 from launch_ros.substitutions import FindPackageShare
+
+from launch import LaunchDescription
 
 
 def generate_launch_description() -> LaunchDescription:
