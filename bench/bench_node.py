@@ -1,0 +1,126 @@
+"""Benchmark of track_node: lockstep round trips per second, timer-mode real-time factor.
+
+Starts the installed executable (found through the ament index; set
+AMENT_PREFIX_PATH to the venv) on the default Green matrix from the cache, and
+talks to it over ROS 2 on localhost. Not a test: it prints what it measures.
+
+    AMENT_PREFIX_PATH=$PWD/.venv ROS_DOMAIN_ID=42 .venv/bin/python bench/bench_node.py
+"""
+
+import argparse
+import os
+import statistics
+import subprocess
+import time
+from pathlib import Path
+
+import rclpy
+from ament_index_python.packages import get_package_prefix
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PointStamped, WrenchStamped
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.time import Time
+
+from wheelrail_ros import parameters
+from wheelrail_ros.green_matrix import cached_green_matrix
+
+QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def start_node(params):
+    exe = Path(get_package_prefix("wheelrail_ros")) / "lib" / "wheelrail_ros" / "track_node"
+    args = [str(exe), "--ros-args"]
+    for key, value in params.items():
+        args += ["-p", f"{key}:={value}"]
+    return subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+def wait(node, condition, timeout):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end and not condition():
+        rclpy.spin_once(node, timeout_sec=0.01)
+    return condition()
+
+
+def lockstep(client, matrix, steps_per_request, n_requests):
+    proc = start_node({"green_matrix_file": matrix, "stepping_mode": "lockstep"})
+    forces = []
+    sub = client.create_subscription(WrenchStamped, "contact_force", forces.append, QOS)
+    pub = client.create_publisher(PointStamped, "wheel_position", QOS)
+    try:
+        assert wait(client, lambda: client.count_subscribers("wheel_position") > 0, 60)
+        wait(client, lambda: False, 1.0)
+        dt = 25e-6
+        times = []
+        for k in range(1, n_requests + 1):
+            msg = PointStamped()
+            t = k * steps_per_request * dt
+            msg.header.stamp = Time(seconds=t).to_msg()
+            msg.point.x = 24.0 * t
+            t0 = time.perf_counter()
+            pub.publish(msg)
+            assert wait(client, lambda k=k: len(forces) >= k, 10)
+            times.append(time.perf_counter() - t0)
+        return times
+    finally:
+        client.destroy_subscription(sub)
+        client.destroy_publisher(pub)
+        proc.terminate()
+        proc.wait(20)
+
+
+def timer_mode(client, matrix, seconds):
+    proc = start_node({"green_matrix_file": matrix, "stepping_mode": "timer",
+                       "diagnostics_period": 1.0})
+    values = []
+
+    def on_diag(msg):
+        for status in msg.status:
+            kv = {v.key: v.value for v in status.values}
+            if "real_time_factor" in kv:
+                values.append((float(kv["real_time_factor"]),
+                               float(kv["compute_real_time_factor"])))
+
+    sub = client.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 10)
+    try:
+        wait(client, lambda: len(values) >= 2 + seconds, 60 + seconds)
+        return values[2:]  # skip the start-up periods
+    finally:
+        client.destroy_subscription(sub)
+        proc.terminate()
+        proc.wait(20)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--requests", type=int, default=300)
+    ap.add_argument("--steps", type=int, default=40, help="steps of 25 us per request")
+    ap.add_argument("--seconds", type=int, default=5, help="timer-mode measurement")
+    args = ap.parse_args()
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    _, path = cached_green_matrix(parameters.preset("uic60").track)
+    rclpy.init()
+    client = Node("bench_client")
+    try:
+        times = lockstep(client, str(path), args.steps, args.requests)
+        best = min(times)
+        median = statistics.median(times)
+        sim = args.steps * 25e-6
+        print(f"default matrix {path.name}, cpu_count {os.cpu_count()}")
+        print(f"lockstep: {args.requests} round trips of {args.steps} steps ({sim * 1e3:g} ms)")
+        print(f"  median {median * 1e3:.3f} ms, best {best * 1e3:.3f} ms per round trip -> "
+              f"{1 / median:.0f} round trips/s, {sim / median:.2f}x real time")
+        rtf = timer_mode(client, str(path), args.seconds)
+        print(f"timer mode (400 steps x 100 Hz, real time target), {len(rtf)} periods:")
+        print("  real-time factor (simulated/wall): "
+              + ", ".join(f"{a:.3f}" for a, _ in rtf))
+        print("  compute real-time factor (simulated/CPU in the stepper): "
+              + ", ".join(f"{b:.1f}" for _, b in rtf))
+    finally:
+        client.destroy_node()
+        rclpy.shutdown()
+
+
+if __name__ == "__main__":
+    main()
