@@ -59,6 +59,12 @@ setup(
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
         ('share/' + package_name + '/config', glob('config/*.yaml')),
+        # The FMU's C sources, compiled by `wheelrail fmu` (wheelrail_ros/fmu_build.py).
+        ('share/' + package_name + '/fmu', ['fmu/modelDescription2.xml.in']),
+        (
+            'share/' + package_name + '/fmu/src',
+            glob('fmu/src/*.c') + glob('fmu/src/*.h') + glob('fmu/src/*.h.in'),
+        ),
         # `pip install .` puts console scripts in <prefix>/bin only, but
         # `ros2 run` looks in <prefix>/lib/<package>: this launcher fills that
         # gap. Under colcon (setup.cfg install_scripts) the console script is
@@ -69,7 +75,7 @@ setup(
     install_requires=install_requires,
     extras_require={'test': ['pytest', 'ruff']},
     python_requires='>=3.10',
-    zip_safe=True,
+    zip_safe=False,
     maintainer='wheelrail_ros developers',
     maintainer_email='wheelrail-ros@example.org',
     description=(

@@ -22,6 +22,17 @@ if [ ! -x .venv/bin/python ]; then
     fi
 fi
 
+# The FMU tests compile C with the platform compiler.
+if ! command -v cc >/dev/null && ! command -v gcc >/dev/null; then
+    if [ "$(id -u)" -eq 0 ] && command -v apt-get >/dev/null; then
+        echo "no C compiler; installing gcc" >&2
+        apt-get update && apt-get install -y gcc libc6-dev
+    else
+        echo "a C compiler (cc or gcc) is needed for the FMU tests" >&2
+        exit 1
+    fi
+fi
+
 # Upgrading pip costs time; only do it for a pip older than 23 (Debian 12 has 23.0).
 if ! .venv/bin/python -c 'import sys, pip; sys.exit(int(pip.__version__.split(".")[0]) < 23)'; then
     .venv/bin/pip install --quiet --upgrade pip

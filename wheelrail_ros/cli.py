@@ -52,7 +52,9 @@ from ._cli_util import (
     report_error,
     write_csv,
 )
+from .cli_fmu import _add_fmu
 from .cli_harmonic import _add_harmonic
+from .cli_simulate import _add_simulate
 
 Subparsers = Any  # argparse's _SubParsersAction (private type)
 
@@ -610,6 +612,8 @@ SUBCOMMANDS: tuple[Callable[[Subparsers], None], ...] = (
     _add_green,
     _add_precompute,
     _add_harmonic,
+    _add_simulate,
+    _add_fmu,
 )
 
 

@@ -129,6 +129,18 @@ def _history(weights: Real, window: Real) -> float:
     return total
 
 
+@_jit_sum
+def _history2(rail: Real, sleeper: Real, window: Real) -> tuple[float, float]:
+    """:func:`_history` for the rail and the sleeper weights in one pass over the window."""
+    total_rail = 0.0
+    total_sleeper = 0.0
+    for m in range(1, rail.size):
+        p = window[m - 1]
+        total_rail += rail[m] * p
+        total_sleeper += sleeper[m] * p
+    return total_rail, total_sleeper
+
+
 @_jit
 def _advance(
     rail_w: Real,
@@ -156,8 +168,10 @@ def _advance(
         # History of eq. (40): buf[head + m - 1] holds P_{n-m}, contiguous. This loop
         # streams one matrix row per step and is bound by memory bandwidth.
         window = buf[head : head + n_lags - 1]  # window[m - 1] = P_{n-m}, m >= 1
-        b = _history(rail_w[row], window)
-        bs = _history(sleeper_w[row], window) if with_sleeper else 0.0
+        if with_sleeper:
+            b, bs = _history2(rail_w[row], sleeper_w[row], window)
+        else:
+            b, bs = _history(rail_w[row], window), 0.0
         a = rail_w[row, 0]
         p_prev = fstate[_F_P]
         p0 = static_load[k]

@@ -1,0 +1,885 @@
+/* WheelRailTrack model: see wheelrail.h. A straight port of wheelrail_ros/stepper.py. */
+#include "wheelrail.h"
+
+#if defined(__linux__)
+#include <sys/mman.h>
+#endif
+#include <errno.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "config.h"
+
+/* ============================================================== the kernel (stepper.py) */
+
+/* convolution_weights(): per-lag weights of eq. (40), dt (g_{m-1} + 4 g_m + g_{m+1}) / 6
+ * inside, one-sided at both ends; same operation order as the numpy expression. */
+void wr_convolution_weights(const double *green, double *weights, size_t n_rows, size_t n_lags,
+                            double dt) {
+    for (size_t i = 0; i < n_rows; i++) {
+        const double *g = green + i * n_lags;
+        double *w = weights + i * n_lags;
+        w[0] = dt * ((2.0 * g[0] + g[1]) / 6.0);
+        for (size_t m = 1; m + 1 < n_lags; m++) w[m] = dt * ((g[m - 1] + 4.0 * g[m] + g[m + 1]) / 6.0);
+        w[n_lags - 1] = dt * ((2.0 * g[n_lags - 1] + g[n_lags - 2]) / 6.0);
+    }
+}
+
+/* _solve_contact(): the force P for the approach `free` (m) and compliance (m/N),
+ * P = law(free - compliance P). Hertz: delta + c C_H delta^1.5 = free is convex and
+ * increasing in delta, so Newton from delta = free decreases monotonically to the root;
+ * bisection if it ever fails to. P = 0 exactly on loss of contact. */
+double wr_solve_contact(double free, double compliance, const WRState *s, int *iterations) {
+    if (s->law == 1) { /* linearised about (P_ref, delta_ref), no tension */
+        double k = s->k_lin;
+        double p = (s->p_ref + k * (free - s->d_ref)) / (1.0 + k * compliance);
+        *iterations = 1;
+        return p > 0.0 ? p : 0.0;
+    }
+    if (free <= 0.0) {
+        *iterations = 0;
+        return 0.0;
+    }
+    double ch = s->hertz;
+    double cc = compliance * ch;
+    double lo = 0.0, hi = free, delta = free;
+    int it = 0;
+    while (it < WR_MAX_ITERATIONS) {
+        it++;
+        double root = sqrt(delta);
+        double h = delta + cc * delta * root - free;
+        if (h > 0.0)
+            hi = delta;
+        else
+            lo = delta;
+        if (h == 0.0) break;
+        double next = delta - h / (1.0 + 1.5 * cc * root);
+        if (!(lo < next && next < hi)) next = 0.5 * (lo + hi);
+        /* converged when the update is at the round-off of delta */
+        if (fabs(next - delta) <= 4e-16 * delta || next == delta) {
+            delta = next;
+            break;
+        }
+        delta = next;
+    }
+    *iterations = it;
+    return ch * delta * sqrt(delta);
+}
+
+/* _history(): sum_{m >= 1} w[m] window[m - 1], the known part of eq. (40). Each sub-step
+ * streams one matrix row. A single running sum would be bound by the latency of the
+ * floating-point add; WR_LANES independent partial sums (added pairwise at the end) let
+ * gcc -O3 vectorise the loop without relaxing any floating-point rule. The order of
+ * the sum differs from numba's (which reassociates it too): results agree to round-off. */
+#define WR_LANES 8
+/* gcc on x86-64 Linux: an AVX2 clone picked at load time (the lanes, hence the result,
+ * are the same; -ffp-contract=off keeps FMA out). Halves the instructions per row. */
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
+__attribute__((target_clones("avx2", "default")))
+#endif
+static double history(const double *restrict w, const double *restrict window, size_t n_lags) {
+    double acc[WR_LANES] = {0.0};
+    size_t m = 1;
+    for (; m + WR_LANES <= n_lags; m += WR_LANES)
+        for (size_t j = 0; j < WR_LANES; j++) acc[j] += w[m + j] * window[m - 1 + j];
+    for (; m < n_lags; m++) acc[0] += w[m] * window[m - 1];
+    for (size_t width = WR_LANES / 2; width > 0; width /= 2)
+        for (size_t j = 0; j < width; j++) acc[j] += acc[j + width];
+    return acc[0];
+}
+
+static int64_t wrap(int64_t a, int64_t n) { return ((a % n) + n) % n; }
+
+/* _advance() for one step of dt with the inputs at the new time: roughness zr (m),
+ * static load p0 (N, coupling wheel), wheel displacement zw (m, coupling displacement). */
+static void advance(WRModel *m, double zr, double p0, double zw) {
+    WRState *s = &m->s;
+    const int64_t n_lags = m->n_lags;
+    const double dt = m->dt, mass = s->mass;
+    const int displacement = s->coupling == 1;
+    const double cw = dt * dt / (6.0 * mass);
+    int64_t n = s->step + 1;
+    int64_t row = (s->row0 + n) % (int64_t)m->n_rows;
+    int64_t head = s->head;
+    const double *w_row = m->rail_w + row * n_lags;
+    double b = history(w_row, m->buf + head, (size_t)n_lags); /* buf[head + m - 1] = P_{n-m} */
+    double a = w_row[0];
+    double p_prev = s->p;
+    double z_free, compliance;
+    if (displacement) {
+        z_free = zw;
+        compliance = a;
+    } else {
+        z_free = s->z + s->v * dt + 0.5 * dt * dt / mass * ((p0 + 2.0 * s->p0) - 2.0 * p_prev) / 3.0;
+        compliance = a + cw;
+    }
+    int iterations;
+    double p = wr_solve_contact(z_free - b - zr, compliance, s, &iterations);
+    double w = a * p + b;
+    double z, v;
+    if (displacement) {
+        z = z_free;
+        v = n == 1 ? 0.0 : (z - s->z) / dt;
+    } else {
+        z = z_free - cw * p;
+        v = s->v + dt / mass * (0.5 * (p0 + s->p0) - 0.5 * (p + p_prev));
+    }
+    head = (head - 1 + n_lags) % n_lags;
+    m->buf[head] = p;
+    m->buf[head + n_lags] = p;
+    s->head = head;
+    s->step = n;
+    s->z = z;
+    s->v = v;
+    s->p = p;
+    s->p0 = p0;
+    s->w = w;
+    if (p == 0.0) s->contact_loss = 1;
+}
+
+static double row_sum(const double *w, size_t n) {
+    double total = 0.0;
+    for (size_t i = 0; i < n; i++) total += w[i];
+    return total;
+}
+
+/* Contact deflection of the contact law under `load` (Stepper.hertz_deflection). */
+static double deflection(const WRState *s, double load) {
+    if (s->law == 1) return s->d_ref + (load - s->p_ref) / s->k_lin;
+    return pow((load > 0.0 ? load : 0.0) / s->hertz, 2.0 / 3.0);
+}
+
+/* Stepper.reset(): t = 0 at rest (geometric contact, P = 0), or preloaded (a force history
+ * of P0 over the whole memory and the matching static deflections). */
+static void reset_state(WRModel *m, double roughness) {
+    WRState *s = &m->s;
+    const size_t n_lags = m->n_lags;
+    double p0 = s->u[1];
+    memset(m->buf, 0, 2 * n_lags * sizeof(double));
+    s->step = 0;
+    s->head = 0;
+    s->z = s->v = s->p = s->w = 0.0;
+    s->p0 = p0;
+    s->contact_loss = 0;
+    if (s->initial == 1) {
+        for (size_t i = 0; i < 2 * n_lags; i++) m->buf[i] = p0;
+        int64_t row = s->row0;
+        double w0 = p0 * row_sum(m->rail_w + row * n_lags, n_lags);
+        /* wheel velocity: it follows the static deflection line along the bay */
+        double ahead = p0 * row_sum(m->rail_w + ((row + 1) % m->n_rows) * n_lags, n_lags);
+        s->w = w0;
+        s->p = p0;
+        s->z = w0 + deflection(s, p0) + roughness;
+        s->v = (ahead - w0) / m->dt;
+    }
+    s->contact_loss = s->p == 0.0;
+}
+
+/* Sleeper displacement at the current step, computed on demand (it feeds nothing back):
+ * the sleeper row's weights against the force history, as Stepper(sleeper=True). */
+static double sleeper_displacement(const WRModel *m) {
+    const WRState *s = &m->s;
+    const size_t n_lags = m->n_lags;
+    if (s->step == 0) {
+        if (s->initial != 1) return 0.0;
+        return s->p0 * row_sum(m->sleeper_w + s->row0 * n_lags, n_lags);
+    }
+    int64_t row = (s->row0 + s->step) % (int64_t)m->n_rows;
+    const double *w_row = m->sleeper_w + row * n_lags;
+    double bs = history(w_row, m->buf + s->head + 1, n_lags);
+    return w_row[0] * s->p + bs;
+}
+
+/* ============================================================== logging */
+
+void wr_log(const WRModel *m, WRStatus status, const char *category, const char *fmt, ...) {
+    if (!m || !m->logger) return;
+    if (status == WR_OK && !m->logging_on) return;
+    char raw[1024], message[2048];
+    va_list args;
+    va_start(args, fmt);
+    vsnprintf(raw, sizeof raw, fmt, args);
+    va_end(args);
+    /* the FMI logger treats the message as a printf format: escape '%' */
+    size_t j = 0;
+    for (size_t i = 0; raw[i] && j + 2 < sizeof message; i++) {
+        if (raw[i] == '%') message[j++] = '%';
+        message[j++] = raw[i];
+    }
+    message[j] = '\0';
+    m->logger(m->log_env, status, category, message);
+}
+
+#define LOG_ERROR(m, ...) wr_log(m, WR_ERROR, "logStatusError", __VA_ARGS__)
+#define LOG_WARNING(m, ...) wr_log(m, WR_WARNING, "logStatusWarning", __VA_ARGS__)
+#define LOG_INFO(m, ...) wr_log(m, WR_OK, "logAll", __VA_ARGS__)
+
+/* ============================================================== the resource file */
+
+static char *join_path(const char *dir, const char *name) {
+    size_t n = strlen(dir) + strlen(name) + 2;
+    char *path = malloc(n);
+    if (path) snprintf(path, n, "%s/%s", dir, name);
+    return path;
+}
+
+/* The weight matrices are streamed row by row, 32 MB each for the default matrix: on
+ * Linux ask for transparent huge pages (as numpy does for large arrays), which spares
+ * the TLB misses of 4 KB pages. Memory from here is released with free(). */
+static double *alloc_matrix(size_t count) {
+    size_t bytes = count * sizeof(double);
+#if defined(__linux__) && defined(MADV_HUGEPAGE)
+    const size_t huge = (size_t)2 << 20;
+    if (bytes >= huge) {
+        void *p = NULL;
+        size_t rounded = (bytes + huge - 1) / huge * huge;
+        if (posix_memalign(&p, huge, rounded) != 0) return NULL;
+        madvise(p, rounded, MADV_HUGEPAGE);
+        return p;
+    }
+#endif
+    return malloc(bytes);
+}
+
+static int little_endian(void) {
+    const uint16_t one = 1;
+    return *(const uint8_t *)&one == 1;
+}
+
+static uint32_t read_u32(const unsigned char *b) {
+    return (uint32_t)b[0] | (uint32_t)b[1] << 8 | (uint32_t)b[2] << 16 | (uint32_t)b[3] << 24;
+}
+
+/* Load resources/green.bin (layout in docs/fmu.md) and turn both matrices into weights. */
+static int load_green(WRModel *m, const char *resource_dir) {
+    char *path = join_path(resource_dir, "green.bin");
+    FILE *f = path ? fopen(path, "rb") : NULL;
+    double *green = NULL;
+    int ok = 0;
+    if (!f) {
+        LOG_ERROR(m, "cannot open the Green matrix resource %s: %s", path ? path : "(null)",
+                  strerror(errno));
+        goto done;
+    }
+    if (!little_endian()) {
+        LOG_ERROR(m, "%s: this FMU reads little-endian doubles only", path);
+        goto done;
+    }
+    unsigned char header[WR_HEADER_SIZE];
+    if (fread(header, 1, WR_HEADER_SIZE, f) != WR_HEADER_SIZE || memcmp(header, WR_MAGIC, 4) != 0) {
+        LOG_ERROR(m, "%s is not a WheelRailTrack Green matrix (bad magic or truncated header)", path);
+        goto done;
+    }
+    uint32_t version = read_u32(header + 4);
+    if (version != WR_VERSION) {
+        LOG_ERROR(m, "%s: resource format version %u, this FMU reads version %u", path, version,
+                  WR_VERSION);
+        goto done;
+    }
+    m->n_rows = read_u32(header + 8);
+    m->n_lags = read_u32(header + 12);
+    memcpy(&m->speed, header + 16, 8);
+    memcpy(&m->dt, header + 24, 8);
+    memcpy(&m->spacing, header + 32, 8);
+    memcpy(m->hash, header + 40, WR_HASH_LEN);
+    m->hash[WR_HASH_LEN] = '\0';
+    if (m->n_rows < 1 || m->n_lags < 2 || !(m->dt > 0.0) || !(m->speed > 0.0) ||
+        !isfinite(m->dt) || !isfinite(m->speed) || !(m->spacing > 0.0)) {
+        LOG_ERROR(m, "%s: invalid header (N_g %u, N_t %u, speed %g, dt %g)", path, m->n_rows,
+                  m->n_lags, m->speed, m->dt);
+        goto done;
+    }
+    if (strcmp(m->hash, WR_PARAMETER_HASH) != 0) {
+        LOG_ERROR(m, "%s: parameter hash %.16s... does not match this binary's %.16s...", path,
+                  m->hash, WR_PARAMETER_HASH);
+        goto done;
+    }
+    size_t count = (size_t)m->n_rows * m->n_lags;
+    long expected = WR_HEADER_SIZE + (long)(2 * count * sizeof(double));
+    if (fseek(f, 0, SEEK_END) != 0 || ftell(f) != expected) {
+        LOG_ERROR(m, "%s: size does not match a %u x %u matrix pair (%ld bytes expected)", path,
+                  m->n_rows, m->n_lags, expected);
+        goto done;
+    }
+    fseek(f, WR_HEADER_SIZE, SEEK_SET);
+    green = malloc(count * sizeof(double));
+    m->rail_w = alloc_matrix(count);
+    m->sleeper_w = alloc_matrix(count);
+    m->buf = calloc(2 * (size_t)m->n_lags, sizeof(double));
+    if (!green || !m->rail_w || !m->sleeper_w || !m->buf) {
+        LOG_ERROR(m, "out of memory for a %u x %u Green matrix", m->n_rows, m->n_lags);
+        goto done;
+    }
+    double *weights[2] = {m->rail_w, m->sleeper_w};
+    for (int k = 0; k < 2; k++) {
+        if (fread(green, sizeof(double), count, f) != count) {
+            LOG_ERROR(m, "%s: read error", path);
+            goto done;
+        }
+        for (size_t i = 0; i < count; i++) {
+            if (!isfinite(green[i])) {
+                LOG_ERROR(m, "%s: non-finite matrix entry", path);
+                goto done;
+            }
+        }
+        wr_convolution_weights(green, weights[k], m->n_rows, m->n_lags, m->dt);
+    }
+    ok = 1;
+done:
+    if (f) fclose(f);
+    free(green);
+    free(path);
+    return ok;
+}
+
+/* ============================================================== the profile */
+
+static void free_profile(WRModel *m) {
+    free(m->px);
+    free(m->pz);
+    m->px = m->pz = NULL;
+    m->n_profile = 0;
+}
+
+/* Read x, z_r (m) columns; '#' lines are comments, a non-numeric first row is a header. */
+static int load_profile(WRModel *m, const char *name) {
+    free_profile(m);
+    if (!name || !name[0]) return 1;
+    char *path = name[0] == '/' ? strdup(name) : join_path(m->resource_dir, name);
+    FILE *f = path ? fopen(path, "r") : NULL;
+    int ok = 0, first = 1;
+    size_t cap = 0, line_no = 0;
+    char line[512];
+    if (!f) {
+        LOG_ERROR(m, "profile_file: cannot open %s: %s", path ? path : name, strerror(errno));
+        goto done;
+    }
+    while (fgets(line, sizeof line, f)) {
+        line_no++;
+        char *p = line;
+        while (*p == ' ' || *p == '\t') p++;
+        if (*p == '#' || *p == '\n' || *p == '\r' || *p == '\0') continue;
+        char *end;
+        double x = strtod(p, &end);
+        int numeric = end != p;
+        if (!numeric && first) { /* a header row */
+            first = 0;
+            continue;
+        }
+        first = 0;
+        while (*end == ' ' || *end == '\t') end++;
+        char *q = end;
+        double z = 0.0;
+        if (numeric && *q == ',') z = strtod(q + 1, &end);
+        if (!numeric || *q != ',' || end == q + 1) {
+            LOG_ERROR(m, "profile %s, line %zu: every row must hold two numbers x, z_r (m)", path,
+                      line_no);
+            goto done;
+        }
+        if (!isfinite(x) || !isfinite(z)) {
+            LOG_ERROR(m, "profile %s, line %zu: samples must be finite", path, line_no);
+            goto done;
+        }
+        if (m->n_profile > 0 && !(x > m->px[m->n_profile - 1])) {
+            LOG_ERROR(m, "profile %s, line %zu: x must increase strictly", path, line_no);
+            goto done;
+        }
+        if (m->n_profile == cap) {
+            cap = cap ? 2 * cap : 256;
+            double *px = realloc(m->px, cap * sizeof(double));
+            if (px) m->px = px;
+            double *pz = realloc(m->pz, cap * sizeof(double));
+            if (pz) m->pz = pz;
+            if (!px || !pz) {
+                LOG_ERROR(m, "profile %s: out of memory", path);
+                goto done;
+            }
+        }
+        m->px[m->n_profile] = x;
+        m->pz[m->n_profile] = z;
+        m->n_profile++;
+    }
+    if (m->n_profile < 2) {
+        LOG_ERROR(m, "profile %s: needs at least two (x, z_r) samples", path);
+        goto done;
+    }
+    LOG_INFO(m, "profile %s: %zu samples over [%g, %g] m", path, m->n_profile, m->px[0],
+             m->px[m->n_profile - 1]);
+    ok = 1;
+done:
+    if (!ok) free_profile(m);
+    if (f) fclose(f);
+    free(path);
+    return ok;
+}
+
+/* Linear interpolation as numpy.interp (x inside [px[0], px[n-1]], checked by the caller). */
+static double profile_at(const WRModel *m, double x) {
+    size_t n = m->n_profile;
+    if (n == 0) return 0.0;
+    if (x == m->px[n - 1]) return m->pz[n - 1];
+    size_t lo = 0, hi = n - 1; /* px[lo] <= x < px[hi] */
+    while (hi - lo > 1) {
+        size_t mid = (lo + hi) / 2;
+        if (m->px[mid] <= x)
+            lo = mid;
+        else
+            hi = mid;
+    }
+    if (x == m->px[lo]) return m->pz[lo];
+    double slope = (m->pz[lo + 1] - m->pz[lo]) / (m->px[lo + 1] - m->px[lo]);
+    return slope * (x - m->px[lo]) + m->pz[lo];
+}
+
+static int profile_covers(const WRModel *m, double x) {
+    return m->n_profile == 0 || (x >= m->px[0] && x <= m->px[m->n_profile - 1]);
+}
+
+/* ============================================================== the instance */
+
+void wr_set_defaults(WRModel *m) {
+    WRState *s = &m->s;
+    memset(s, 0, sizeof *s);
+    s->mode = WR_INSTANTIATED;
+    s->mass = WR_DEFAULT_WHEEL_MASS;
+    s->hertz = WR_DEFAULT_HERTZ_CONSTANT;
+    s->k_lin_param = WR_DEFAULT_LINEAR_STIFFNESS;
+    s->start = WR_DEFAULT_START_POSITION;
+    s->coupling = WR_DEFAULT_COUPLING;
+    s->law = WR_DEFAULT_CONTACT_LAW;
+    s->initial = WR_DEFAULT_INITIAL_STATE;
+    s->u[1] = WR_DEFAULT_STATIC_LOAD;
+    free(m->profile_file);
+    m->profile_file = strdup(WR_DEFAULT_PROFILE_FILE);
+    free_profile(m);
+    if (m->buf) memset(m->buf, 0, 2 * (size_t)m->n_lags * sizeof(double));
+}
+
+WRModel *wr_new(const char *resource_dir, const char *expected_guid, WRLogger logger,
+                void *log_env, int logging_on) {
+    WRModel *m = calloc(1, sizeof *m);
+    if (!m) return NULL;
+    m->logger = logger;
+    m->log_env = log_env;
+    m->logging_on = logging_on;
+    if (expected_guid && strcmp(expected_guid, WR_GUID) != 0) {
+        LOG_ERROR(m, "wrong GUID %s: this binary is %s", expected_guid, WR_GUID);
+        free(m);
+        return NULL;
+    }
+    if (!resource_dir) {
+        LOG_ERROR(m, "no resource location given: the Green matrix resources/green.bin is needed");
+        free(m);
+        return NULL;
+    }
+    m->resource_dir = strdup(resource_dir);
+    if (!m->resource_dir || !load_green(m, resource_dir)) {
+        wr_free(m);
+        return NULL;
+    }
+    wr_set_defaults(m);
+    LOG_INFO(m, "Green matrix %u x %u, V = %g m/s, dt = %g s, d = %g m", m->n_rows, m->n_lags,
+             m->speed, m->dt, m->spacing);
+    return m;
+}
+
+void wr_free(WRModel *m) {
+    if (!m) return;
+    free(m->rail_w);
+    free(m->sleeper_w);
+    free(m->buf);
+    free(m->profile_file);
+    free(m->resource_dir);
+    free_profile(m);
+    free(m);
+}
+
+WRStatus wr_setup(WRModel *m, double start_time) {
+    if (m->s.mode != WR_INSTANTIATED) {
+        LOG_ERROR(m, "setupExperiment is only allowed after instantiation");
+        return WR_ERROR;
+    }
+    if (!isfinite(start_time)) {
+        LOG_ERROR(m, "startTime must be finite, got %g", start_time);
+        return WR_ERROR;
+    }
+    m->s.start_time = start_time;
+    return WR_OK;
+}
+
+WRStatus wr_enter_initialization(WRModel *m) {
+    if (m->s.mode != WR_INSTANTIATED) {
+        LOG_ERROR(m, "enterInitializationMode is only allowed after instantiation");
+        return WR_ERROR;
+    }
+    m->s.mode = WR_INITIALIZATION;
+    return WR_OK;
+}
+
+static int inputs_finite(const WRModel *m) {
+    static const char *names[WR_N_INPUTS] = {"irregularity", "static_load", "wheel_displacement"};
+    for (int i = 0; i < WR_N_INPUTS; i++) {
+        if (!isfinite(m->s.u[i]) || !isfinite(m->s.du[i])) {
+            LOG_ERROR(m, "input %s (or its derivative) is not finite (%g, %g); nothing was advanced",
+                      names[i], m->s.u[i], m->s.du[i]);
+            return 0;
+        }
+    }
+    return 1;
+}
+
+/* Check the parameters, derive the linear law's reference, load the profile and reset. */
+WRStatus wr_exit_initialization(WRModel *m) {
+    WRState *s = &m->s;
+    if (s->mode != WR_INITIALIZATION) {
+        LOG_ERROR(m, "exitInitializationMode is only allowed in initialization mode");
+        return WR_ERROR;
+    }
+    if (!(s->mass > 0.0) || !isfinite(s->mass)) {
+        LOG_ERROR(m, "wheel_mass must be finite and > 0 kg, got %g", s->mass);
+        return WR_ERROR;
+    }
+    if (!(s->hertz > 0.0) || !isfinite(s->hertz)) {
+        LOG_ERROR(m, "hertz_constant must be finite and > 0 N/m^1.5, got %g", s->hertz);
+        return WR_ERROR;
+    }
+    if (!(s->k_lin_param >= 0.0) || !isfinite(s->k_lin_param)) {
+        LOG_ERROR(m, "linear_stiffness must be finite and >= 0 N/m (0: Hertz tangent), got %g",
+                  s->k_lin_param);
+        return WR_ERROR;
+    }
+    if (!inputs_finite(m)) return WR_ERROR;
+    if (s->u[1] < 0.0) {
+        LOG_ERROR(m, "static_load must be >= 0 N (downward), got %g", s->u[1]);
+        return WR_ERROR;
+    }
+    double step_length = m->speed * m->dt;
+    double k = s->start / step_length;
+    if (!isfinite(s->start) || fabs(k - round(k)) > 1e-6) {
+        LOG_ERROR(m, "start_position %.17g m must be a multiple of the step V dt = %.6g m "
+                  "(nearest: %.6g m)", s->start, step_length, round(k) * step_length);
+        return WR_ERROR;
+    }
+    s->row0 = wrap((int64_t)llround(k), m->n_rows);
+    if (!load_profile(m, m->profile_file)) return WR_ERROR;
+    if (!profile_covers(m, s->start)) {
+        LOG_ERROR(m, "start_position %g m is outside the profile [%g, %g] m", s->start, m->px[0],
+                  m->px[m->n_profile - 1]);
+        return WR_ERROR;
+    }
+    /* Stepper.__init__: the linear law about the static load at initialization */
+    s->p_ref = s->u[1];
+    s->k_lin = s->k_lin_param > 0.0
+                   ? s->k_lin_param
+                   : 1.5 * pow(s->hertz, 2.0 / 3.0) * pow(s->p_ref, 1.0 / 3.0);
+    s->d_ref = pow(s->p_ref / s->hertz, 2.0 / 3.0);
+    if (s->law == 1 && !(s->k_lin > 0.0)) {
+        LOG_ERROR(m, "the linear contact law needs linear_stiffness > 0 or static_load > 0 "
+                  "(for the Hertz tangent)");
+        return WR_ERROR;
+    }
+    reset_state(m, s->u[0] + profile_at(m, s->start));
+    s->du[0] = s->du[1] = s->du[2] = 0.0;
+    s->mode = WR_STEPPING;
+    return WR_OK;
+}
+
+WRStatus wr_do_step(WRModel *m, double current_time, double h) {
+    WRState *s = &m->s;
+    if (s->mode != WR_STEPPING) {
+        LOG_ERROR(m, "doStep: the FMU is not initialized (call enter/exitInitializationMode "
+                  "first)");
+        return WR_ERROR;
+    }
+    double dt = m->dt;
+    double now = s->start_time + (double)s->step * dt;
+    if (!isfinite(current_time) || fabs(current_time - now) > 1e-6 * dt) {
+        LOG_ERROR(m, "doStep: currentCommunicationPoint %.17g s is not the FMU's time %.17g s",
+                  current_time, now);
+        return WR_ERROR;
+    }
+    double q = h / dt;
+    double n_sub = round(q);
+    if (!(h > 0.0) || !isfinite(h) || n_sub < 1.0 || fabs(q - n_sub) > 1e-9 * n_sub ||
+        n_sub > 1e12) {
+        LOG_ERROR(m, "doStep: communicationStepSize %.17g s must be a positive whole multiple "
+                  "of dt = %.17g s; nothing was advanced", h, dt);
+        return WR_ERROR;
+    }
+    int64_t n = (int64_t)n_sub;
+    if (!inputs_finite(m)) return WR_ERROR;
+    /* the inputs are linear over the step: check both ends before touching the state */
+    double l = m->speed * dt;
+    double x_first = s->start + (double)(s->step + 1) * l;
+    double x_last = s->start + (double)(s->step + n) * l;
+    double p0_end = s->u[1] + s->du[1] * (n_sub * dt);
+    if (s->coupling == 0 && (s->u[1] < 0.0 || p0_end < 0.0)) {
+        LOG_ERROR(m, "doStep: static_load must stay >= 0 N over the step (%g to %g N); nothing "
+                  "was advanced", s->u[1], p0_end);
+        return WR_ERROR;
+    }
+    if (!isfinite(p0_end) || !isfinite(s->u[0] + s->du[0] * (n_sub * dt)) ||
+        !isfinite(s->u[2] + s->du[2] * (n_sub * dt))) {
+        LOG_ERROR(m, "doStep: an extrapolated input is not finite; nothing was advanced");
+        return WR_ERROR;
+    }
+    if (!profile_covers(m, x_first) || !profile_covers(m, x_last)) {
+        LOG_ERROR(m, "doStep: positions %g to %g m leave the profile [%g, %g] m; nothing was "
+                  "advanced", x_first, x_last, m->px[0], m->px[m->n_profile - 1]);
+        return WR_ERROR;
+    }
+    s->contact_loss = 0;
+    for (int64_t k = 1; k <= n; k++) {
+        double tau = (double)k * dt; /* time since the communication point */
+        double zr = s->u[0] + s->du[0] * tau;
+        if (m->n_profile) zr = zr + profile_at(m, s->start + (double)(s->step + 1) * l);
+        double p0 = s->u[1] + s->du[1] * tau;
+        double zw = s->u[2] + s->du[2] * tau;
+        advance(m, zr, p0, zw);
+    }
+    /* a derivative is valid for one step only (and is cleared by setting the input) */
+    s->du[0] = s->du[1] = s->du[2] = 0.0;
+    return WR_OK;
+}
+
+WRStatus wr_terminate(WRModel *m) {
+    m->s.mode = WR_TERMINATED;
+    return WR_OK;
+}
+
+WRStatus wr_reset(WRModel *m) {
+    wr_set_defaults(m);
+    return WR_OK;
+}
+
+/* ============================================================== variables */
+
+static WRStatus bad_vr(WRModel *m, const char *what, uint32_t vr) {
+    LOG_ERROR(m, "%s: no such variable (value reference %u)", what, vr);
+    return WR_ERROR;
+}
+
+static int can_set_parameter(WRModel *m, const char *name) {
+    if (m->s.mode == WR_INSTANTIATED || m->s.mode == WR_INITIALIZATION) return 1;
+    LOG_ERROR(m, "%s is a fixed parameter: set it before exitInitializationMode", name);
+    return 0;
+}
+
+WRStatus wr_get_real(WRModel *m, uint32_t vr, double *value) {
+    const WRState *s = &m->s;
+    switch (vr) {
+    case VR_IRREGULARITY: *value = s->u[0]; break;
+    case VR_STATIC_LOAD: *value = s->u[1]; break;
+    case VR_WHEEL_DISPLACEMENT: *value = s->u[2]; break;
+    case VR_CONTACT_FORCE: *value = s->p; break;
+    case VR_WHEEL_DISPLACEMENT_OUT: *value = s->z; break;
+    case VR_RAIL_DISPLACEMENT: *value = s->w; break;
+    case VR_SLEEPER_DISPLACEMENT: *value = sleeper_displacement(m); break;
+    case VR_POSITION: *value = s->start + (double)s->step * (m->speed * m->dt); break;
+    case VR_WHEEL_VELOCITY: *value = s->v; break;
+    case VR_WHEEL_MASS: *value = s->mass; break;
+    case VR_HERTZ_CONSTANT: *value = s->hertz; break;
+    case VR_LINEAR_STIFFNESS: *value = s->k_lin_param; break;
+    case VR_START_POSITION: *value = s->start; break;
+    case VR_SPEED: *value = m->speed; break;
+    case VR_DT: *value = m->dt; break;
+    case VR_SPACING: *value = m->spacing; break;
+    default: return bad_vr(m, "getReal", vr);
+    }
+    return WR_OK;
+}
+
+WRStatus wr_set_real(WRModel *m, uint32_t vr, double value) {
+    WRState *s = &m->s;
+    switch (vr) {
+    case VR_IRREGULARITY:
+    case VR_STATIC_LOAD:
+    case VR_WHEEL_DISPLACEMENT:
+        /* checked (finite, P0 >= 0) at the next doStep, which refuses it */
+        s->u[vr] = value;
+        s->du[vr] = 0.0;
+        return WR_OK;
+    case VR_WHEEL_MASS:
+        if (!can_set_parameter(m, "wheel_mass")) return WR_ERROR;
+        s->mass = value;
+        return WR_OK;
+    case VR_HERTZ_CONSTANT:
+        if (!can_set_parameter(m, "hertz_constant")) return WR_ERROR;
+        s->hertz = value;
+        return WR_OK;
+    case VR_LINEAR_STIFFNESS:
+        if (!can_set_parameter(m, "linear_stiffness")) return WR_ERROR;
+        s->k_lin_param = value;
+        return WR_OK;
+    case VR_START_POSITION:
+        if (!can_set_parameter(m, "start_position")) return WR_ERROR;
+        s->start = value;
+        return WR_OK;
+    case VR_CONTACT_FORCE: case VR_WHEEL_DISPLACEMENT_OUT: case VR_RAIL_DISPLACEMENT:
+    case VR_SLEEPER_DISPLACEMENT: case VR_POSITION: case VR_WHEEL_VELOCITY:
+    case VR_SPEED: case VR_DT: case VR_SPACING:
+        LOG_ERROR(m, "setReal: value reference %u is an output or a constant", vr);
+        return WR_ERROR;
+    default: return bad_vr(m, "setReal", vr);
+    }
+}
+
+WRStatus wr_set_real_derivative(WRModel *m, uint32_t vr, int order, double value) {
+    if (vr > VR_WHEEL_DISPLACEMENT) {
+        LOG_ERROR(m, "setRealInputDerivatives: value reference %u is not a Real input", vr);
+        return WR_ERROR;
+    }
+    if (order != 1) {
+        LOG_ERROR(m, "setRealInputDerivatives: only order 1 is supported, got %d", order);
+        return WR_ERROR;
+    }
+    m->s.du[vr] = value;
+    return WR_OK;
+}
+
+WRStatus wr_get_integer(WRModel *m, uint32_t vr, int *value) {
+    switch (vr) {
+    case VR_COUPLING: *value = m->s.coupling; break;
+    case VR_CONTACT_LAW: *value = m->s.law; break;
+    case VR_INITIAL_STATE: *value = m->s.initial; break;
+    case VR_N_POSITIONS: *value = (int)m->n_rows; break;
+    case VR_N_LAGS: *value = (int)m->n_lags; break;
+    default: return bad_vr(m, "getInteger", vr);
+    }
+    return WR_OK;
+}
+
+WRStatus wr_set_integer(WRModel *m, uint32_t vr, int value) {
+    static const char *names[] = {"coupling", "contact_law", "initial_state"};
+    int *target;
+    switch (vr) {
+    case VR_COUPLING: target = &m->s.coupling; break;
+    case VR_CONTACT_LAW: target = &m->s.law; break;
+    case VR_INITIAL_STATE: target = &m->s.initial; break;
+    case VR_N_POSITIONS: case VR_N_LAGS:
+        LOG_ERROR(m, "setInteger: value reference %u is a constant", vr);
+        return WR_ERROR;
+    default: return bad_vr(m, "setInteger", vr);
+    }
+    const char *name = names[vr - VR_COUPLING];
+    if (!can_set_parameter(m, name)) return WR_ERROR;
+    if (value != 0 && value != 1) {
+        LOG_ERROR(m, "%s must be 0 or 1, got %d", name, value);
+        return WR_ERROR;
+    }
+    *target = value;
+    return WR_OK;
+}
+
+WRStatus wr_get_boolean(WRModel *m, uint32_t vr, int *value) {
+    if (vr != VR_CONTACT_LOSS) return bad_vr(m, "getBoolean", vr);
+    *value = m->s.contact_loss;
+    return WR_OK;
+}
+
+WRStatus wr_set_boolean(WRModel *m, uint32_t vr, int value) {
+    (void)value;
+    if (vr == VR_CONTACT_LOSS) {
+        LOG_ERROR(m, "setBoolean: contact_loss is an output");
+        return WR_ERROR;
+    }
+    return bad_vr(m, "setBoolean", vr);
+}
+
+WRStatus wr_get_string(WRModel *m, uint32_t vr, const char **value) {
+    switch (vr) {
+    case VR_PROFILE_FILE: *value = m->profile_file ? m->profile_file : ""; break;
+    case VR_PARAMETER_HASH: *value = m->hash; break;
+    default: return bad_vr(m, "getString", vr);
+    }
+    return WR_OK;
+}
+
+WRStatus wr_set_string(WRModel *m, uint32_t vr, const char *value) {
+    if (vr == VR_PARAMETER_HASH) {
+        LOG_ERROR(m, "setString: parameter_hash is a constant");
+        return WR_ERROR;
+    }
+    if (vr != VR_PROFILE_FILE) return bad_vr(m, "setString", vr);
+    if (!can_set_parameter(m, "profile_file")) return WR_ERROR;
+    char *copy = strdup(value ? value : "");
+    if (!copy) return WR_ERROR;
+    free(m->profile_file);
+    m->profile_file = copy;
+    return WR_OK;
+}
+
+/* ============================================================== state snapshots */
+
+WRSnapshot *wr_snapshot_new(const WRModel *m) {
+    WRSnapshot *snap = calloc(1, sizeof *snap);
+    if (!snap) return NULL;
+    snap->n_lags = m->n_lags;
+    snap->buf = malloc(2 * (size_t)m->n_lags * sizeof(double));
+    if (!snap->buf) {
+        free(snap);
+        return NULL;
+    }
+    return snap;
+}
+
+void wr_snapshot_take(const WRModel *m, WRSnapshot *snap) {
+    snap->s = m->s;
+    memcpy(snap->buf, m->buf, 2 * (size_t)m->n_lags * sizeof(double));
+}
+
+WRStatus wr_snapshot_restore(WRModel *m, const WRSnapshot *snap) {
+    if (snap->n_lags != m->n_lags) {
+        LOG_ERROR(m, "setFMUstate: the state belongs to an FMU with another Green matrix");
+        return WR_ERROR;
+    }
+    /* the profile is loaded at initialization; a stepping state needs it loaded */
+    if (snap->s.mode == WR_STEPPING && m->s.mode != WR_STEPPING && m->s.mode != WR_TERMINATED) {
+        LOG_ERROR(m, "setFMUstate: a state taken while stepping can only be restored into an "
+                  "initialized instance");
+        return WR_ERROR;
+    }
+    m->s = snap->s;
+    memcpy(m->buf, snap->buf, 2 * (size_t)m->n_lags * sizeof(double));
+    return WR_OK;
+}
+
+void wr_snapshot_free(WRSnapshot *snap) {
+    if (!snap) return;
+    free(snap->buf);
+    free(snap);
+}
+
+/* Serialized: "WRST", uint32 n_lags, the WRState bytes, the force history. Meant for the
+ * same binary (the struct layout is not portable across builds). */
+size_t wr_snapshot_size(const WRModel *m) {
+    return 8 + sizeof(WRState) + 2 * (size_t)m->n_lags * sizeof(double);
+}
+
+void wr_snapshot_serialize(const WRSnapshot *snap, char *bytes) {
+    memcpy(bytes, "WRST", 4);
+    memcpy(bytes + 4, &snap->n_lags, 4);
+    memcpy(bytes + 8, &snap->s, sizeof(WRState));
+    memcpy(bytes + 8 + sizeof(WRState), snap->buf, 2 * (size_t)snap->n_lags * sizeof(double));
+}
+
+WRStatus wr_snapshot_deserialize(const WRModel *m, const char *bytes, size_t size,
+                                 WRSnapshot *snap) {
+    uint32_t n_lags;
+    if (size != wr_snapshot_size(m) || memcmp(bytes, "WRST", 4) != 0) {
+        LOG_ERROR((WRModel *)m, "deSerializeFMUstate: not a state of this FMU (%zu bytes)", size);
+        return WR_ERROR;
+    }
+    memcpy(&n_lags, bytes + 4, 4);
+    if (n_lags != m->n_lags) {
+        LOG_ERROR((WRModel *)m, "deSerializeFMUstate: the state belongs to another Green matrix");
+        return WR_ERROR;
+    }
+    snap->n_lags = n_lags;
+    memcpy(&snap->s, bytes + 8, sizeof(WRState));
+    memcpy(snap->buf, bytes + 8 + sizeof(WRState), 2 * (size_t)n_lags * sizeof(double));
+    return WR_OK;
+}

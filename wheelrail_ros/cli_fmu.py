@@ -1,0 +1,149 @@
+"""The ``wheelrail fmu`` subcommand: build the WheelRailTrack co-simulation FMU.
+
+Examples
+--------
+::
+
+    wheelrail fmu -o WheelRailTrack.fmu                 # the cached 24 m/s default matrix
+    wheelrail fmu --green g.npz -o WheelRailTrack.fmu   # a matrix from `wheelrail precompute`
+    wheelrail fmu --speed 30 --dt 2.5e-5 --profile rail.csv -o fast.fmu
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from . import parameters
+from ._cli_util import (
+    PROG,
+    ArgumentParser,
+    CLIError,
+    file_size_mb,
+    finite_float,
+    progress_bar,
+    report_error,
+)
+
+Subparsers = Any  # argparse's _SubParsersAction (private type)
+
+DESCRIPTION = (
+    "Build WheelRailTrack.fmu, an FMI Co-Simulation FMU of the wheel/rail contact on the "
+    "track's Green matrix (native C, the same step as the Python stepper). Inputs: "
+    "irregularity z_r (m, positive for a dip), static_load P0 (N) or wheel_displacement "
+    "z_w (m); outputs: contact_force (N), displacements (m, positive downward), position, "
+    "contact_loss. The matrix is --green FILE (from `wheelrail precompute`) or, without "
+    "it, the cached default matrix for --speed/--dt (computed once if missing). --track "
+    "gives the wheel mass, static load and Hertz constant defaults."
+)
+
+
+def _configure(p: argparse.ArgumentParser) -> None:
+    source = p.add_mutually_exclusive_group()
+    source.add_argument(
+        "--green", metavar="FILE.npz", default=None, help="Green matrix file (wheelrail precompute)"
+    )
+    source.add_argument(
+        "--speed",
+        type=finite_float,
+        default=None,
+        metavar="V",
+        help="wheel speed, m/s, for the cached default matrix (default 24)",
+    )
+    p.add_argument(
+        "--dt",
+        type=finite_float,
+        default=25e-6,
+        metavar="DT",
+        help="time step, s, with --speed (25e-6); d / (V dt) must be a whole number",
+    )
+    p.add_argument(
+        "--track",
+        default=None,
+        metavar="PRESET|FILE.yaml",
+        help=f"track, wheel and contact parameters: a preset ({', '.join(parameters.PRESETS)}) "
+        "or a YAML file (default uic60; with --green the file must match it when given)",
+    )
+    p.add_argument(
+        "--profile",
+        metavar="FILE.csv",
+        default=None,
+        help="a rail profile x, z_r (m) shipped in the FMU and added to the irregularity input",
+    )
+    p.add_argument(
+        "-o", "--output", metavar="FILE.fmu", default="WheelRailTrack.fmu", help="the FMU to write"
+    )
+    p.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
+    p.set_defaults(handler=_run_fmu)
+
+
+def _add_fmu(subparsers: Subparsers) -> None:
+    p = subparsers.add_parser(
+        "fmu", help="build the WheelRailTrack co-simulation FMU", description=DESCRIPTION
+    )
+    _configure(p)
+
+
+def _run_fmu(args: argparse.Namespace) -> int:
+    from . import fmu_build, green_matrix
+
+    spec = args.track or "uic60"
+    if spec not in parameters.PRESETS and not Path(spec).exists():
+        raise CLIError(
+            f"--track {spec!r} is neither a preset ({', '.join(parameters.PRESETS)}) "
+            "nor an existing YAML file"
+        )
+    model = parameters.load(spec)
+    start = time.perf_counter()
+    if args.green is not None:
+        matrix = green_matrix.load_green_matrix(
+            args.green, model.track if args.track is not None else None
+        )
+    else:
+        from .cli import _matrix_settings  # lazy: cli imports this module
+
+        ns = argparse.Namespace(
+            speed=24.0 if args.speed is None else args.speed,
+            dt=args.dt,
+            memory=0.1,
+            fmax=2872.0,
+            df=2.0,
+            nodes=16,
+        )
+        settings = _matrix_settings(ns, model.track.sleeper.spacing)
+        with progress_bar(args.quiet, "green matrix") as progress:
+            matrix, _ = green_matrix.cached_green_matrix(model.track, settings, progress=progress)
+    out = fmu_build.build_fmu(
+        matrix,
+        args.output,
+        wheel=model.wheel,
+        contact=model.contact,
+        profile=args.profile,
+    )
+    s = matrix.settings
+    n_g, n_t = matrix.rail.shape
+    print(
+        f"FMU (FMI 2.0 co-simulation) written: {out}, "
+        f"{file_size_mb(out):.1f} MB, matrix {n_g} x {n_t}, V = {s.speed:g} m/s, "
+        f"dt = {s.dt:g} s, {time.perf_counter() - start:.1f} s"
+    )
+    sys.stdout.flush()
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``wheelrail fmu`` on its own (the same as ``wheelrail fmu ARGS``)."""
+    parser = ArgumentParser(prog=f"{PROG} fmu", description=DESCRIPTION)
+    _configure(parser)
+    try:
+        args = parser.parse_args(None if argv is None else list(argv))
+    except SystemExit as exc:
+        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
+    try:
+        return int(args.handler(args))
+    except (ValueError, OSError, RuntimeError) as exc:  # RuntimeError: FMUBuildError
+        return report_error(exc)

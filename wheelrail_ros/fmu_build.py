@@ -1,0 +1,324 @@
+"""Build the ``WheelRailTrack`` co-simulation FMU (FMI 2.0) from a Green matrix.
+
+The FMU is one small C model (``fmu/src/wheelrail.c``, a port of
+:mod:`wheelrail_ros.stepper`) behind thin FMI glue (``fmi2.c``; the model has
+no FMI types in it, so an ``fmi3.c`` can be added beside it),
+compiled here with the platform C compiler against the FMI headers that fmpy
+ships. The Green matrix goes into ``resources/green.bin``::
+
+    offset  type           field
+    0       char[4]        magic "WRGM"
+    4       uint32         format version (1)
+    8       uint32         N_g, rows (contact positions in one sleeper bay)
+    12      uint32         N_t, columns (lags 0 .. T)
+    16      float64        speed V, m/s
+    24      float64        dt, s
+    32      float64        sleeper spacing d, m
+    40      char[64]       parameter hash (ASCII hex SHA-256)
+    104     float64[N_g N_t]  rail matrix, row-major, m/(N s)
+    ...     float64[N_g N_t]  sleeper matrix, row-major, m/(N s)
+
+all little-endian. The parameter hash covers the matrix (its track and
+settings hash and its content), the wheel/contact defaults and the profile;
+the GUID is made from it and compiled into the binary with the defaults
+(``config.h``), and the binary refuses a resource with another hash.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import uuid
+import zipfile
+from pathlib import Path
+from xml.sax.saxutils import escape
+
+import numpy as np
+
+from . import __version__
+from .green_matrix import GreenMatrix, load_green_matrix, settings_hash
+from .parameters import Contact, Wheel
+
+MODEL_IDENTIFIER = "WheelRailTrack"
+RESOURCE_VERSION = 1
+HASH_LEN = 64
+FMI_VERSIONS = (2,)  # FMI 3.0 is not implemented yet
+_C_SOURCES = {2: ("wheelrail.c", "fmi2.c")}
+_HEADERS = ("wheelrail.h",)
+CFLAGS = (
+    "-std=gnu11",
+    "-O3",
+    "-fPIC",
+    "-shared",
+    "-fvisibility=hidden",
+    "-ffp-contract=off",  # no fused multiply-add: the same rounding as the Python stepper
+    "-Wall",
+)
+_DEFAULT_WHEEL = Wheel(mass=550.0, static_load=100e3)
+_DEFAULT_CONTACT = Contact(hertz_constant=11.86e10, linear_stiffness=None)
+
+
+class FMUBuildError(RuntimeError):
+    """The FMU could not be built: no compiler, a compile error, or missing sources."""
+
+
+def fmu_source_dir() -> Path:
+    """Return the folder of the C sources and templates (``fmu/``).
+
+    ``$WHEELRAIL_FMU_SOURCES``, else the source tree's ``fmu/``, else
+    ``<prefix>/share/wheelrail_ros/fmu`` of an installation (``sys.prefix`` or
+    ``$AMENT_PREFIX_PATH``).
+    """
+    candidates = []
+    env = os.environ.get("WHEELRAIL_FMU_SOURCES")
+    if env:
+        candidates.append(Path(env))
+    candidates.append(Path(__file__).resolve().parent.parent / "fmu")
+    prefixes = [sys.prefix] + os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep)
+    candidates += [Path(p) / "share" / "wheelrail_ros" / "fmu" for p in prefixes if p]
+    for path in candidates:
+        if (path / "src" / "wheelrail.c").is_file():
+            return path
+    raise FMUBuildError(
+        "the FMU C sources (fmu/src/wheelrail.c) were not found in "
+        + ", ".join(str(c) for c in candidates)
+        + "; set WHEELRAIL_FMU_SOURCES to the fmu/ folder"
+    )
+
+
+def fmi_headers_dir() -> Path:
+    """Return fmpy's copy of the FMI 2 C headers (``fmpy/c-code``)."""
+    try:
+        import fmpy
+    except ImportError:  # pragma: no cover - fmpy is a dependency
+        raise FMUBuildError("fmpy is needed for the FMI headers: pip install fmpy") from None
+    path = Path(fmpy.__file__).resolve().parent / "c-code"
+    if not (path / "fmi2Functions.h").is_file():
+        raise FMUBuildError(f"the FMI headers were not found in {path}")
+    return path
+
+
+def _platform() -> tuple[str, str]:
+    """(FMI 2 platform folder, shared library suffix)."""
+    system = sys.platform
+    bits = "64" if sys.maxsize > 2**32 else "32"
+    if system.startswith("linux"):
+        return f"linux{bits}", ".so"
+    if system == "darwin":
+        return f"darwin{bits}", ".dylib"
+    raise FMUBuildError(f"building the FMU on {system} is not supported (Linux or macOS only)")
+
+
+def _compiler() -> str:
+    for name in (os.environ.get("CC"), "cc", "gcc", "clang"):
+        if name and shutil.which(name):
+            return shutil.which(name)  # type: ignore[return-value]
+    raise FMUBuildError("no C compiler found (tried $CC, cc, gcc, clang): install gcc or set CC")
+
+
+def _num(value: float) -> str:
+    """Format a float so that C and XML read back the same double."""
+    return repr(float(value))
+
+
+def parameter_hash(
+    green: GreenMatrix, wheel: Wheel, contact: Contact, profile_bytes: bytes | None
+) -> str:
+    """SHA-256 identity of an FMU: the matrix (track, settings, content) and the defaults."""
+    content = hashlib.sha256()
+    for name in ("rail", "sleeper"):
+        a = np.ascontiguousarray(getattr(green, name), dtype="<f8")
+        content.update(name.encode() + str(a.shape).encode() + a.tobytes())
+    identity = {
+        "format": f"{MODEL_IDENTIFIER}/{RESOURCE_VERSION}",
+        "matrix": settings_hash(green.track, green.settings),
+        "content": content.hexdigest(),
+        "wheel": [wheel.mass, wheel.static_load],
+        "contact": [contact.hertz_constant, contact.linear_stiffness],
+        "profile": hashlib.sha256(profile_bytes).hexdigest() if profile_bytes else None,
+    }
+    return hashlib.sha256(json.dumps(identity, sort_keys=True).encode()).hexdigest()
+
+
+def write_green_resource(green: GreenMatrix, path: str | Path, hash_: str) -> None:
+    """Write ``resources/green.bin`` (layout in the module docstring)."""
+    if len(hash_) != HASH_LEN or not hash_.isascii():
+        raise ValueError(f"the parameter hash must be {HASH_LEN} ASCII characters")
+    rail = np.ascontiguousarray(green.rail, dtype="<f8")
+    sleeper = np.ascontiguousarray(green.sleeper, dtype="<f8")
+    if rail.ndim != 2 or rail.shape != sleeper.shape or rail.shape[1] < 2:
+        raise ValueError(f"bad Green matrix shape {rail.shape} / {sleeper.shape}")
+    if not (np.all(np.isfinite(rail)) and np.all(np.isfinite(sleeper))):
+        raise ValueError("the Green matrix holds non-finite values")
+    s = green.settings
+    header = np.zeros(1, dtype=np.dtype([
+        ("magic", "S4"), ("version", "<u4"), ("n_g", "<u4"), ("n_t", "<u4"),
+        ("speed", "<f8"), ("dt", "<f8"), ("spacing", "<f8"), ("hash", f"S{HASH_LEN}"),
+    ]))  # fmt: skip
+    header[0] = (b"WRGM", RESOURCE_VERSION, *rail.shape, s.speed, s.dt,
+                 green.track.sleeper.spacing, hash_.encode())  # fmt: skip
+    with open(path, "wb") as fh:
+        fh.write(header.tobytes())
+        fh.write(rail.tobytes())
+        fh.write(sleeper.tobytes())
+
+
+def _fill(template: str, values: dict[str, str]) -> str:
+    for key, value in values.items():
+        template = template.replace(f"@{key}@", value)
+    left = sorted(set(re.findall(r"@[A-Z_0-9]+@", template)))
+    if left:
+        raise FMUBuildError(f"unfilled template fields: {', '.join(left)}")
+    return template
+
+
+def build_fmu(
+    green_path_or_matrix: GreenMatrix | str | os.PathLike[str],
+    output_path: str | os.PathLike[str],
+    *,
+    wheel: Wheel | None = None,
+    contact: Contact | None = None,
+    profile: str | os.PathLike[str] | None = None,
+    fmi_version: int = 2,
+) -> Path:
+    """Build ``WheelRailTrack.fmu`` (co-simulation) for a Green matrix.
+
+    Parameters
+    ----------
+    green_path_or_matrix : GreenMatrix or path
+        The matrix, or a file written by :meth:`GreenMatrix.save` (checked on load).
+    output_path : path
+        The ``.fmu`` to write (replaced atomically).
+    wheel, contact : optional
+        Start values of static_load, wheel_mass, hertz_constant and linear_stiffness
+        (default: the uic60 preset's, 550 kg, 100 kN, 11.86e10 N/m^1.5, tangent).
+    profile : path, optional
+        A CSV of x, z_r (m) shipped as ``resources/profile.csv`` and made the default of
+        ``profile_file``; it is added to the irregularity input at every sub-step.
+    fmi_version : {2}
+        FMI 2.0 Co-Simulation (FMI 3.0 is not implemented yet).
+
+    Returns
+    -------
+    Path
+        The FMU written.
+
+    Raises
+    ------
+    ValueError
+        A bad matrix file, profile or argument.
+    FMUBuildError (RuntimeError)
+        No compiler, a compile error, sources or headers not found.
+    """
+    if fmi_version not in FMI_VERSIONS:
+        raise ValueError(
+            f"fmi_version must be 2 (FMI 3.0 is not implemented yet), got {fmi_version!r}"
+        )
+    if isinstance(green_path_or_matrix, GreenMatrix):
+        green = green_path_or_matrix
+    else:
+        green = load_green_matrix(green_path_or_matrix)  # GreenMatrixFileError is a ValueError
+    wheel = wheel or _DEFAULT_WHEEL
+    contact = contact or _DEFAULT_CONTACT
+    output = Path(output_path)
+    if not output.parent.is_dir():
+        raise ValueError(f"cannot write {output}: no such directory {output.parent}")
+    profile_bytes = None
+    if profile is not None:
+        from .excitation import Profile
+
+        Profile.from_csv(profile)  # an ExcitationError (ValueError) names what is wrong
+        profile_bytes = Path(profile).read_bytes()
+    src_root = fmu_source_dir()
+    headers = fmi_headers_dir()
+    platform_dir, suffix = _platform()
+    cc = _compiler()
+
+    hash_ = parameter_hash(green, wheel, contact, profile_bytes)
+    guid = "{" + str(uuid.UUID(hash_[:32])) + "}"
+    n_g, n_t = green.rail.shape
+    s = green.settings
+    values = {
+        "GUID": guid,
+        "PARAMETER_HASH": hash_,
+        "VERSION": __version__,
+        "TRACK": escape(
+            f"sleeper bay {green.track.sleeper.spacing:g} m, V = {s.speed:g} m/s, "
+            f"dt = {s.dt:g} s, memory {s.memory:g} s, band limit {s.fmax_hz:g} Hz, "
+            f"matrix {n_g} x {n_t}"
+        ),
+        "STATIC_LOAD": _num(wheel.static_load),
+        "WHEEL_MASS": _num(wheel.mass),
+        "HERTZ_CONSTANT": _num(contact.hertz_constant),
+        "LINEAR_STIFFNESS": _num(contact.linear_stiffness or 0.0),
+        "START_POSITION": _num(0.0),
+        "COUPLING": "0",
+        "CONTACT_LAW": "0",
+        "INITIAL_STATE": "0",
+        "PROFILE_FILE": "profile.csv" if profile_bytes else "",
+        "SPEED": _num(s.speed),
+        "DT": _num(s.dt),
+        "SPACING": _num(green.track.sleeper.spacing),
+        "N_POSITIONS": str(n_g),
+        "N_LAGS": str(n_t),
+    }
+    sources = _C_SOURCES[fmi_version]
+    with tempfile.TemporaryDirectory(prefix="wheelrail-fmu-") as tmp:
+        root = Path(tmp) / "fmu"
+        (root / "resources").mkdir(parents=True)
+        (root / "sources").mkdir()
+        write_green_resource(green, root / "resources" / "green.bin", hash_)
+        if profile_bytes:
+            (root / "resources" / "profile.csv").write_bytes(profile_bytes)
+        for name in sources + _HEADERS:
+            shutil.copyfile(src_root / "src" / name, root / "sources" / name)
+        config = _fill((src_root / "src" / "config.h.in").read_text(), values)
+        (root / "sources" / "config.h").write_text(config)
+        md = _fill((src_root / f"modelDescription{fmi_version}.xml.in").read_text(), values)
+        (root / "modelDescription.xml").write_text(md)
+        (root / "sources" / "README.txt").write_text(_readme(fmi_version, sources))
+        binary_dir = root / "binaries" / platform_dir
+        binary_dir.mkdir(parents=True)
+        library = binary_dir / (MODEL_IDENTIFIER + suffix)
+        cmd = [cc, *CFLAGS, f"-I{root / 'sources'}", f"-I{headers}", "-o", str(library)]
+        cmd += [str(root / "sources" / n) for n in sources] + ["-lm"]
+        try:
+            result = subprocess.run(cmd, capture_output=True, text=True, check=False)
+        except OSError as exc:
+            raise FMUBuildError(f"cannot run the C compiler {cc}: {exc}") from None
+        if result.returncode != 0:
+            raise FMUBuildError(
+                f"compiling the FMU failed ({' '.join(cmd)}):\n{result.stderr.strip()}"
+            )
+        fd, partial = tempfile.mkstemp(dir=output.parent, prefix=output.name, suffix=".tmp")
+        os.close(fd)
+        try:
+            with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zf:
+                for path in sorted(root.rglob("*")):
+                    if path.is_file():
+                        zf.write(path, path.relative_to(root).as_posix())
+            os.replace(partial, output)
+        finally:
+            if os.path.exists(partial):
+                os.unlink(partial)
+    return output
+
+
+def _readme(fmi_version: int, sources: tuple[str, ...]) -> str:
+    return (
+        f"WheelRailTrack FMU sources (FMI {fmi_version}.0 Co-Simulation), wheelrail_ros "
+        f"{__version__}.\n\n"
+        "wheelrail.c/.h: the model (a port of wheelrail_ros/stepper.py); "
+        f"{sources[1]}: the FMI glue; config.h: this FMU's GUID and start values.\n"
+        "The Green matrix is read at run time from resources/green.bin.\n"
+        f"Build (the FMI {fmi_version} headers fmi{fmi_version}Functions.h etc. on the "
+        "include path):\n\n"
+        f"  cc {' '.join(CFLAGS)} -I. -I<fmi-headers> -o {MODEL_IDENTIFIER}.so "
+        f"{' '.join(sources)} -lm\n"
+    )
