@@ -70,7 +70,7 @@ setup(
         # gap. Under colcon (setup.cfg install_scripts) the console script is
         # written to the same path after the data files and replaces the
         # launcher; either one works there.
-        ('lib/' + package_name, ['scripts/track_node']),
+        ('lib/' + package_name, ['scripts/track_node', 'scripts/vehicle_node']),
     ],
     install_requires=install_requires,
     extras_require={'test': ['pytest', 'ruff']},
@@ -88,6 +88,7 @@ setup(
         'console_scripts': [
             'wheelrail = wheelrail_ros.cli:main',
             'track_node = wheelrail_ros.track_node:main',
+            'vehicle_node = wheelrail_ros.vehicle_node:main',
         ],
     },
 )

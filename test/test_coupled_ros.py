@@ -1,0 +1,109 @@
+"""The example vehicle_node coupled to track_node over ROS 2, in lockstep.
+
+Both executables are started as `ros2 run` would (found through the ament index);
+the vehicle is the master (displacement coupling, Gauss-Seidel: vehicle first).
+"""
+
+import os
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("rclpy")
+
+from wheelrail_ros import parameters  # noqa: E402
+from wheelrail_ros.excitation import Indentation, Profile  # noqa: E402
+from wheelrail_ros.green_matrix import (  # noqa: E402
+    GreenMatrixSettings,
+    compute_green_matrix,
+    load_green_matrix,
+)
+from wheelrail_ros.stepper import Stepper  # noqa: E402
+from wheelrail_ros.vehicle import hold_propagator, load_vehicle, static_state  # noqa: E402
+
+pytestmark = pytest.mark.skipif(
+    not os.environ.get("AMENT_PREFIX_PATH"),
+    reason="AMENT_PREFIX_PATH is unset (run through ./scripts/test.sh)",
+)
+
+CHEAP = GreenMatrixSettings(speed=24.0, dt=1e-4, memory=0.05, fmax_hz=2000.0, df_hz=4.0, nodes=10)
+MODEL = parameters.preset("uic60")
+FLAT = Indentation(depth=0.35e-3, length=0.06, centre=0.3 + 0.6)
+DURATION = 0.04
+
+
+@pytest.fixture(scope="module")
+def setup(tmp_path_factory):
+    root = tmp_path_factory.mktemp("coupled")
+    matrix = root / "cheap.npz"
+    compute_green_matrix(MODEL.track, CHEAP).save(matrix)
+    xs = np.linspace(-1.0, 3.0, 4001)
+    profile = root / "flat.csv"
+    np.savetxt(profile, np.c_[xs, FLAT(xs)], delimiter=",")
+    return matrix, profile, Profile(tuple(xs), tuple(FLAT(xs)))
+
+
+def _exe(name):
+    from ament_index_python.packages import get_package_prefix
+
+    return str(Path(get_package_prefix("wheelrail_ros")) / "lib" / "wheelrail_ros" / name)
+
+
+def _run_coupled(setup, tmp_path, step):
+    matrix, profile, _ = setup
+    out = tmp_path / f"coupled-{step:g}.csv"
+    track = subprocess.Popen(
+        [_exe("track_node"), "--ros-args",
+         "-p", f"green_matrix_file:={matrix}", "-p", "speed:=0.0", "-p", "dt:=0.0",
+         "-p", "memory:=0.0", "-p", "stepping_mode:=lockstep", "-p", "coupling:=displacement",
+         "-p", "initial_state:=preloaded", "-p", f"irregularity_profile:={profile}"],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+    )  # fmt: skip
+    try:
+        vehicle = subprocess.run(
+            [_exe("vehicle_node"), "--ros-args",
+             "-p", f"communication_step:={step}", "-p", f"duration:={DURATION}",
+             "-p", f"output_file:={out}"],
+            capture_output=True, text=True, timeout=300,
+        )  # fmt: skip
+    finally:
+        track.terminate()
+        track_log = track.communicate(timeout=30)[0]
+    assert vehicle.returncode == 0, vehicle.stderr + track_log
+    assert track.returncode == 0, track_log
+    return np.loadtxt(out, delimiter=",")
+
+
+def _in_process(setup, step):
+    """The same Gauss-Seidel loop in one process: what the two nodes must reproduce."""
+    matrix, _, profile = setup
+    green = load_green_matrix(matrix)
+    vehicle = load_vehicle()
+    track = Stepper(green, MODEL.wheel, MODEL.contact, coupling="displacement",
+                    initial="preloaded")
+    delta = (vehicle.static_load / MODEL.contact.hertz_constant) ** (2 / 3)
+    state = static_state(vehicle, track.rail_displacement + delta)
+    propagate = hold_propagator(vehicle, step)
+    sub = round(step / green.settings.dt)
+    z_prev, force = track.wheel_displacement, track.force
+    forces = [force]
+    for _ in range(round(DURATION / step)):
+        state = propagate(state, np.array([1.0, force]))
+        z = state[2]
+        path = z_prev + (z - z_prev) * np.arange(1, sub + 1) / sub
+        out = track.advance(wheel_displacement=path, roughness=profile(track.positions(sub)))
+        force, z_prev = out["force"][-1], z
+        forces.append(force)
+    return np.array(forces)
+
+
+def test_coupled_nodes_reproduce_the_in_process_cosimulation(setup, tmp_path):
+    step = 5 * CHEAP.dt
+    result = _run_coupled(setup, tmp_path, step)
+    np.testing.assert_allclose(result[:, 0], np.arange(result.shape[0]) * step, atol=1e-12)
+    expected = _in_process(setup, step)
+    assert result.shape[0] == expected.size
+    np.testing.assert_allclose(result[:, 1], expected, rtol=1e-9)
+    assert result[:, 1].max() > 1.2e5  # the flat's impact is in the run
