@@ -65,6 +65,13 @@ setup(
             'share/' + package_name + '/fmu/src',
             glob('fmu/src/*.c') + glob('fmu/src/*.h') + glob('fmu/src/*.h.in'),
         ),
+        ('share/' + package_name + '/fmu/vehicle', ['fmu/vehicle/modelDescription2.xml.in']),
+        (
+            'share/' + package_name + '/fmu/vehicle/src',
+            glob('fmu/vehicle/src/*.c')
+            + glob('fmu/vehicle/src/*.h')
+            + glob('fmu/vehicle/src/*.h.in'),
+        ),
         # `pip install .` puts console scripts in <prefix>/bin only, but
         # `ros2 run` looks in <prefix>/lib/<package>: this launcher fills that
         # gap. Under colcon (setup.cfg install_scripts) the console script is

@@ -107,3 +107,23 @@ def test_coupled_nodes_reproduce_the_in_process_cosimulation(setup, tmp_path):
     assert result.shape[0] == expected.size
     np.testing.assert_allclose(result[:, 1], expected, rtol=1e-9)
     assert result[:, 1].max() > 1.2e5  # the flat's impact is in the run
+
+
+def test_coupled_nodes_converge_to_the_monolithic_result(setup, tmp_path):
+    # The monolithic reference couples vehicle and track at every dt in one process
+    # (wheelrail_ros.coupling.monolithic); explicit coupling through the stiff contact
+    # loses accuracy as the step grows (docs/coupling.md).
+    from wheelrail_ros.coupling import monolithic
+
+    matrix, _, profile = setup
+    reference = monolithic(load_green_matrix(matrix), load_vehicle(), DURATION, excitation=FLAT)
+    p0 = load_vehicle().static_load
+    errors = []
+    for k in (1, 5):
+        step = k * CHEAP.dt
+        result = _run_coupled(setup, tmp_path, step)
+        ref = np.interp(result[:, 0], reference.time, reference.force)
+        errors.append(np.max(np.abs(result[:, 1] - ref)) / p0)
+    # Measured on this matrix with the in-process loop: 0.027 (H = dt), 0.19 (H = 5 dt).
+    assert errors[0] < 0.04
+    assert errors[1] > 2 * errors[0]

@@ -52,8 +52,10 @@ from ._cli_util import (
     report_error,
     write_csv,
 )
+from .cli_cosim import _add_cosim
 from .cli_fmu import _add_fmu
 from .cli_harmonic import _add_harmonic
+from .cli_report import _add_report
 from .cli_simulate import _add_simulate
 
 Subparsers = Any  # argparse's _SubParsersAction (private type)
@@ -614,6 +616,8 @@ SUBCOMMANDS: tuple[Callable[[Subparsers], None], ...] = (
     _add_harmonic,
     _add_simulate,
     _add_fmu,
+    _add_report,
+    _add_cosim,
 )
 
 

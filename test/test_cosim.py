@@ -1,0 +1,256 @@
+"""The QuarterVehicle FMU, the FMI co-simulation master and ``wheelrail cosim``.
+
+Cheap Green matrix (250 x 501, dt = 0.1 ms); the two FMUs are built once per module.
+The FMI master runs the algorithm of coupling.cosimulate, so the two agree to
+round-off (checked to 1e-9 of P0; measured ~1e-14).
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+fmpy = pytest.importorskip("fmpy")
+from fmpy import extract  # noqa: E402
+from fmpy.fmi1 import FMICallException  # noqa: E402
+from fmpy.validation import validate_fmu  # noqa: E402
+
+from wheelrail_ros import cli_cosim, cosim, parameters  # noqa: E402
+from wheelrail_ros.coupling import cosimulate, monolithic  # noqa: E402
+from wheelrail_ros.excitation import Indentation  # noqa: E402
+from wheelrail_ros.fmu_build import build_fmu  # noqa: E402
+from wheelrail_ros.green_matrix import GreenMatrixSettings, compute_green_matrix  # noqa: E402
+from wheelrail_ros.parameters import Wheel  # noqa: E402
+from wheelrail_ros.vehicle import QuarterVehicle, hold_propagator, static_state  # noqa: E402
+
+if shutil.which("cc") is None and shutil.which("gcc") is None:  # pragma: no cover
+    pytest.skip("no C compiler", allow_module_level=True)
+
+CHEAP = GreenMatrixSettings(speed=24, dt=1e-4, memory=0.05, fmax_hz=2000, df_hz=4, nodes=10)
+DT = CHEAP.dt
+DURATION = 0.06
+FLAT = Indentation(0.35e-3, 0.06, 0.9)
+VEHICLE = QuarterVehicle()
+P0 = VEHICLE.static_load
+SCHEMES = [(c, o) for c in ("displacement", "wheel") for o in ("jacobi", "gauss-seidel")]
+
+
+@pytest.fixture(scope="module")
+def green():
+    return compute_green_matrix(parameters.preset("uic60").track, CHEAP)
+
+
+@pytest.fixture(scope="module")
+def workdir(tmp_path_factory):
+    return tmp_path_factory.mktemp("cosim")
+
+
+@pytest.fixture(scope="module")
+def track_fmu(green, workdir):
+    return build_fmu(green, workdir / "WheelRailTrack.fmu",
+                     wheel=Wheel(VEHICLE.unsprung_mass, P0))  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def vehicle_fmu(workdir):
+    return cosim.build_vehicle_fmu(workdir / "QuarterVehicle.fmu", VEHICLE)
+
+
+@pytest.fixture(scope="module")
+def green_file(green, workdir):
+    path = workdir / "cheap.npz"
+    green.save(path)
+    return path
+
+
+# ------------------------------------------------------------------ the vehicle FMU
+
+
+def test_validate_vehicle_fmu(vehicle_fmu):
+    assert validate_fmu(str(vehicle_fmu)) == []
+
+
+def _vehicle_slave(vehicle_fmu, workdir, coupling, z0=1e-4, name="v"):
+    unzipped = extract(str(vehicle_fmu), unzipdir=str(workdir / f"unzipped-{name}"))
+    s = cosim._Slave(unzipped, name)
+    s.set(coupling=coupling, initial_displacement=z0)
+    s.fmu.enterInitializationMode()
+    s.fmu.exitInitializationMode()
+    return s
+
+
+@pytest.mark.parametrize("h", [2.5e-5, 1e-3, 1e-2, 0.3])
+def test_vehicle_fmu_is_the_exact_hold(vehicle_fmu, workdir, h):
+    """The C expm (Pade 6 + squaring) against scipy's, displacement coupling."""
+    s = _vehicle_slave(vehicle_fmu, workdir, 0, name=f"d{h}")
+    prop = hold_propagator(VEHICLE, h)
+    x = static_state(VEHICLE, 1e-4)
+    rng = np.random.default_rng(1)
+    t = 0.0
+    for _ in range(20):
+        p = P0 * (1.0 + 0.3 * rng.standard_normal())
+        s.set(contact_force=p)
+        s.fmu.doStep(t, h)
+        t += h
+        x = prop(x, np.array([1.0, p]))
+        got = s.get("sprung_displacement", "sprung_velocity", "wheel_displacement",
+                    "wheel_velocity")  # fmt: skip
+        np.testing.assert_allclose(got, x, rtol=1e-9, atol=1e-13)  # 0.3 s: 10 squarings
+    assert s.get("wheel_load")[0] == pytest.approx(
+        VEHICLE.unsprung_mass * VEHICLE.gravity + VEHICLE.suspension_force(x), rel=1e-12
+    )
+    s.close()
+
+
+def test_vehicle_fmu_wheel_inside(vehicle_fmu, workdir):
+    s = _vehicle_slave(vehicle_fmu, workdir, 1, z0=2e-4, name="w")
+    h = 1e-3
+    prop = hold_propagator(VEHICLE, h, wheel_inside=True)
+    x = static_state(VEHICLE, 2e-4, wheel_inside=True)
+    t = 0.0
+    for k in range(50):
+        zu, vu = 2e-4 + 1e-5 * np.sin(0.3 * k), 1e-3 * np.cos(0.3 * k)
+        s.set(wheel_displacement_in=zu, wheel_velocity_in=vu)
+        load = s.get("wheel_load")[0]  # direct feedthrough of the inputs
+        full = np.array([x[0], x[1], zu, vu])
+        assert load == pytest.approx(
+            VEHICLE.unsprung_mass * VEHICLE.gravity + VEHICLE.suspension_force(full), rel=1e-12
+        )
+        s.fmu.doStep(t, h)
+        t += h
+        x = prop(x, np.array([1.0, zu, vu]))
+        np.testing.assert_allclose(s.get("sprung_displacement", "sprung_velocity"), x,
+                                   rtol=1e-10, atol=1e-14)  # fmt: skip
+    s.close()
+
+
+def test_vehicle_fmu_errors(vehicle_fmu, workdir):
+    unzipped = extract(str(vehicle_fmu), unzipdir=str(workdir / "unzipped-err"))
+    s = cosim._Slave(unzipped, "err")
+    with pytest.raises(FMICallException):
+        s.set(coupling=2)
+    s.set(sprung_mass=-1.0)
+    s.fmu.enterInitializationMode()
+    with pytest.raises(FMICallException):
+        s.fmu.exitInitializationMode()
+    assert any("sprung_mass" in m for m in s.messages)
+    s.fmu.freeInstance()
+    s = _vehicle_slave(vehicle_fmu, workdir, 0, name="err2")
+    with pytest.raises(FMICallException):
+        s.fmu.doStep(0.0, -1e-3)
+    with pytest.raises(FMICallException):
+        s.fmu.doStep(0.5, 1e-3)  # not the FMU's time
+    with pytest.raises(FMICallException):
+        s.set(stiffness=1.0)  # a fixed parameter while stepping
+    s.set(contact_force=float("nan"))
+    with pytest.raises(FMICallException):
+        s.fmu.doStep(0.0, 1e-3)
+    assert any("not finite" in m for m in s.messages)
+    s.close()
+
+
+def test_build_vehicle_fmu_errors(tmp_path):
+    with pytest.raises(ValueError, match="coupling"):
+        cosim.build_vehicle_fmu(tmp_path / "v.fmu", coupling="rigid")
+    with pytest.raises(ValueError, match="no such directory"):
+        cosim.build_vehicle_fmu(tmp_path / "missing" / "v.fmu")
+
+
+# ------------------------------------------------------------------ the FMI master
+
+
+@pytest.mark.parametrize("case", ["smooth", "flat"])
+@pytest.mark.parametrize("coupling,order", SCHEMES)
+def test_fmi_master_equals_in_process(green, track_fmu, vehicle_fmu, coupling, order, case):
+    exc = FLAT if case == "flat" else None
+    for sub in (1, 4):
+        py = cosimulate(green, VEHICLE, DURATION, sub * DT, coupling=coupling, order=order,
+                        excitation=exc)  # fmt: skip
+        fmi = cosim.cosimulate_fmi(green, VEHICLE, DURATION, sub * DT, coupling=coupling,
+                                   order=order, excitation=exc, track_fmu=track_fmu,
+                                   vehicle_fmu=vehicle_fmu)  # fmt: skip
+        assert fmi.stable and py.stable
+        np.testing.assert_allclose(fmi.time, py.time, rtol=0, atol=1e-12)
+        assert np.max(np.abs(fmi.force - py.force)) <= 1e-9 * P0
+        assert np.max(np.abs(fmi.wheel_displacement - py.wheel_displacement)) <= 1e-12
+        assert np.max(np.abs(fmi.sprung_displacement - py.sprung_displacement)) <= 1e-12
+        assert np.max(np.abs(fmi.wheel_load - py.wheel_load)) <= 1e-9 * P0
+
+
+def test_fmi_master_converges_to_monolithic(green, track_fmu, vehicle_fmu):
+    ref = monolithic(green, VEHICLE, DURATION, FLAT)
+    errors = [
+        cosim.cosimulate_fmi(green, VEHICLE, DURATION, sub * DT, coupling="displacement",
+                             order="gauss-seidel", excitation=FLAT, track_fmu=track_fmu,
+                             vehicle_fmu=vehicle_fmu).error_against(ref)
+        for sub in (4, 2, 1)
+    ]  # fmt: skip
+    assert errors[0] > errors[1] > errors[2]
+    assert errors[2] < 5e-2
+
+
+def test_fmi_master_reports_divergence(green, track_fmu, vehicle_fmu):
+    py = cosimulate(green, VEHICLE, DURATION, 40 * DT, coupling="displacement")
+    fmi = cosim.cosimulate_fmi(green, VEHICLE, DURATION, 40 * DT, coupling="displacement",
+                               track_fmu=track_fmu, vehicle_fmu=vehicle_fmu)  # fmt: skip
+    assert fmi.stable is False and py.stable is False
+    assert fmi.diverged_at_s == pytest.approx(py.diverged_at_s)
+    assert fmi.reason.split()[0] == py.reason.split()[0]
+
+
+def test_fmi_master_builds_its_fmus(green):
+    run = cosim.cosimulate_fmi(green, VEHICLE, 0.005, 5 * DT, coupling="wheel")
+    py = cosimulate(green, VEHICLE, 0.005, 5 * DT, coupling="wheel")
+    assert np.max(np.abs(run.force - py.force)) <= 1e-9 * P0
+
+
+# ------------------------------------------------------------------ wheelrail cosim
+
+
+def test_cli_json_contract(green_file, capsys):
+    code = cli_cosim.main(["--green", str(green_file), "--case", "flat", "--duration", "0.1",
+                           "--step", "1e-4", "--step", "4e-3", "--json"])  # fmt: skip
+    assert code == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["case"] == "flat" and data["coupling"] == "displacement"
+    assert data["order"] == "jacobi" and data["fmi"] is False
+    assert data["dt_s"] == DT and data["static_load_N"] == pytest.approx(P0)
+    assert data["reference"]["max_force_N"] > 1.5 * P0
+    first, second = data["runs"]
+    assert first["step_s"] == 1e-4 and first["stable"] is True and 0 < first["error"] < 0.5
+    assert second["stable"] is False and second["error"] is None
+    assert second["diverged_at_s"] > 0 and second["reason"]
+
+
+def test_cli_fmi_text(green_file, capsys):
+    code = cli_cosim.main(["--green", str(green_file), "--duration", "0.02", "--fmi",
+                           "--coupling", "wheel", "--order", "gauss-seidel",
+                           "--step", "1e-4", "--step", "1e-3"])  # fmt: skip
+    assert code == 0
+    out = capsys.readouterr().out
+    assert "FMI" in out and out.count(" yes") == 2
+
+
+@pytest.mark.parametrize(
+    "argv,match",
+    [
+        (["--step", "1.5e-4"], "whole multiple"),
+        (["--step", "-1"], "must be > 0"),
+        (["--coupling", "rigid"], "invalid choice"),
+        (["--duration", "1e-4", "--step", "1e-3"], "shorter"),
+        (["--vehicle", "/nonexistent.yaml"], "cannot read"),
+    ],
+)
+def test_cli_bad_input_exit_2(green_file, capsys, argv, match):
+    code = cli_cosim.main(["--green", str(green_file), *argv])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert err.startswith("wheelrail") and err.count("\n") == 1 and match in err
+
+
+def test_cli_missing_green_file(tmp_path, capsys):
+    assert cli_cosim.main(["--green", str(tmp_path / "none.npz")]) == 2
+    assert capsys.readouterr().err.count("\n") == 1

@@ -1,0 +1,208 @@
+"""The ``wheelrail cosim`` subcommand: a quarter vehicle co-simulated with the track.
+
+Runs the monolithic reference (vehicle and track coupled every dt) and a
+co-simulation per ``--step``, in-process (default, :mod:`wheelrail_ros.coupling`)
+or over FMI (``--fmi``, :mod:`wheelrail_ros.cosim`), and prints for each step the
+maximum contact-force error against the reference (relative to P0) and whether
+the coupling stayed stable.
+
+Examples
+--------
+::
+
+    wheelrail cosim --case flat --green g.npz --step 2.5e-5 --step 1e-4 --step 1e-3
+    wheelrail cosim --coupling wheel --order gauss-seidel --step 1e-2 --json
+    wheelrail cosim --fmi --case flat --step 1e-4
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from collections.abc import Sequence
+from typing import Any
+
+from ._cli_util import (
+    PROG,
+    ArgumentParser,
+    CLIError,
+    positive_float,
+    print_json,
+    progress_bar,
+    report_error,
+)
+
+Subparsers = Any  # argparse's _SubParsersAction (private type)
+
+FLAT_DEPTH, FLAT_LENGTH, FLAT_BAYS = 0.35e-3, 0.06, 3.5  # the flat at mid span, 3 bays ahead
+
+DESCRIPTION = (
+    "Co-simulate a quarter vehicle (sprung mass, primary suspension, wheel) with the track "
+    "(Green matrix, Hertz contact) at communication step(s) --step and compare the contact "
+    "force with the monolithic reference (coupled every dt). Couplings: displacement (the "
+    "vehicle owns the wheel, sends z_u, takes P) or wheel (the track owns the wheel, the "
+    "vehicle sends the load M_u g + F_s); orders jacobi or gauss-seidel (vehicle first). "
+    "Case smooth: a smooth rail; flat: a 0.35 mm x 60 mm indentation (wheel flat) at mid "
+    "span 3 bays ahead. SI units, positive downward. Errors are max |P - P_ref| / P0 at the "
+    "communication points; a diverging run is stopped and reported as unstable."
+)
+
+
+def _configure(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--case", choices=("smooth", "flat"), default="smooth", help="excitation")
+    p.add_argument(
+        "--step",
+        type=positive_float,
+        action="append",
+        metavar="H",
+        default=None,
+        help="communication step, s, a whole multiple of dt; repeat for a sweep (default 1e-4)",
+    )
+    p.add_argument(
+        "--coupling", choices=("displacement", "wheel"), default="displacement",
+        help="displacement (vehicle owns the wheel) or wheel (wheel inside the track)",
+    )  # fmt: skip
+    p.add_argument("--order", choices=("jacobi", "gauss-seidel"), default="jacobi")
+    p.add_argument("--fmi", action="store_true", help="co-simulate the two FMUs (fmpy master)")
+    source = p.add_mutually_exclusive_group()
+    source.add_argument("--green", metavar="FILE.npz", default=None,
+                        help="Green matrix file (wheelrail precompute)")  # fmt: skip
+    source.add_argument("--speed", type=positive_float, default=None, metavar="V",
+                        help="speed, m/s, cached default matrix (24; dt 25 us)")  # fmt: skip
+    p.add_argument("--duration", type=positive_float, default=None, metavar="S",
+                   help="simulated time, s (default 0.12)")  # fmt: skip
+    p.add_argument("--vehicle", metavar="FILE.yaml", default=None,
+                   help="quarter-vehicle YAML (a vehicle: mapping; default preset)")  # fmt: skip
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
+    p.set_defaults(handler=_run_cosim)
+
+
+def _add_cosim(subparsers: Subparsers) -> None:
+    p = subparsers.add_parser(
+        "cosim", help="co-simulate a quarter vehicle with the track (stability, accuracy)",
+        description=DESCRIPTION,
+    )  # fmt: skip
+    _configure(p)
+
+
+def _matrix(args: argparse.Namespace):  # noqa: ANN202
+    from . import green_matrix, parameters
+
+    track = parameters.preset("uic60").track
+    if args.green is not None:
+        return green_matrix.load_green_matrix(args.green)
+    from .cli import _matrix_settings  # lazy: cli imports this module
+
+    ns = argparse.Namespace(speed=24.0 if args.speed is None else args.speed, dt=25e-6,
+                            memory=0.1, fmax=2872.0, df=2.0, nodes=16)  # fmt: skip
+    settings = _matrix_settings(ns, track.sleeper.spacing)
+    with progress_bar(args.quiet or args.json, "green matrix") as progress:
+        matrix, _ = green_matrix.cached_green_matrix(track, settings, progress=progress)
+    return matrix
+
+
+def _finite_or_none(value: float | None) -> float | None:
+    return None if value is None or not math.isfinite(value) else float(value)
+
+
+def _run_cosim(args: argparse.Namespace) -> int:
+    from . import coupling, parameters
+    from .excitation import Indentation
+    from .vehicle import load_vehicle
+
+    vehicle = load_vehicle(args.vehicle)
+    steps = args.step or [1e-4]
+    green = _matrix(args)
+    dt = green.settings.dt
+    for h in steps:
+        q = h / dt
+        if abs(q - round(q)) > 1e-9 * max(round(q), 1) or round(q) < 1:
+            raise CLIError(f"--step {h!r} s must be a whole multiple of dt = {dt!r} s")
+    duration = 0.12 if args.duration is None else args.duration
+    if duration < max(steps):
+        raise CLIError(f"--duration {duration!r} s is shorter than a step {max(steps)!r} s")
+    contact = parameters.preset("uic60").contact
+    excitation = None
+    if args.case == "flat":
+        excitation = Indentation(FLAT_DEPTH, FLAT_LENGTH, FLAT_BAYS * green.track.sleeper.spacing)
+    start = time.perf_counter()
+    reference = coupling.monolithic(green, vehicle, duration, excitation, contact)
+    if not reference.stable:
+        raise CLIError(f"the monolithic reference diverged: {reference.reason}")
+    kwargs = dict(coupling=args.coupling, order=args.order, excitation=excitation,
+                  contact=contact)  # fmt: skip
+    runs = []
+    if args.fmi:
+        import tempfile
+        from pathlib import Path
+
+        from . import cosim, fmu_build
+        from .parameters import Wheel
+
+        with tempfile.TemporaryDirectory(prefix="wheelrail-cosim-") as tmp:
+            track_fmu = fmu_build.build_fmu(green, Path(tmp) / "WheelRailTrack.fmu",
+                                            wheel=Wheel(vehicle.unsprung_mass,
+                                                        vehicle.static_load),
+                                            contact=contact)  # fmt: skip
+            vehicle_fmu = cosim.build_vehicle_fmu(Path(tmp) / "QuarterVehicle.fmu", vehicle)
+            for h in steps:
+                runs.append(cosim.cosimulate_fmi(green, vehicle, duration, h,
+                                                 track_fmu=track_fmu, vehicle_fmu=vehicle_fmu,
+                                                 **kwargs))  # fmt: skip
+    else:
+        runs = [coupling.cosimulate(green, vehicle, duration, h, **kwargs) for h in steps]
+    elapsed = time.perf_counter() - start
+    rows = []
+    for run in runs:
+        row = run.summary()
+        row["error"] = _finite_or_none(run.error_against(reference))
+        rows.append(row)
+    if args.json:
+        print_json({
+            "case": args.case,
+            "coupling": args.coupling,
+            "order": args.order,
+            "fmi": bool(args.fmi),
+            "speed_m_s": green.settings.speed,
+            "dt_s": dt,
+            "duration_s": duration,
+            "static_load_N": vehicle.static_load,
+            "reference": {"max_force_N": float(reference.force.max()),
+                          "min_force_N": float(reference.force.min())},
+            "runs": rows,
+            "elapsed_s": elapsed,
+        })  # fmt: skip
+        return 0
+    print(f"case {args.case}, coupling {args.coupling}, order {args.order}, "
+          f"{'FMI' if args.fmi else 'in-process'}; V = {green.settings.speed:g} m/s, "
+          f"dt = {dt:g} s, {duration:g} s; reference P = {reference.force.min() / 1e3:.2f} .. "
+          f"{reference.force.max() / 1e3:.2f} kN")  # fmt: skip
+    print(f"{'step (s)':>10} {'H/dt':>5} {'max |P-P_ref|/P0':>17}  stable")
+    for row in rows:
+        err = "-" if row["error"] is None else f"{row['error']:.3e}"
+        state = "yes" if row["stable"] else (
+            f"NO, at {row['diverged_at_s']:.4g} s: {row['reason']}")  # fmt: skip
+        print(f"{row['step_s']:>10.3g} {round(row['step_s'] / dt):>5d} {err:>17}  {state}")
+    sys.stdout.flush()
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``wheelrail cosim`` on its own (the same as ``wheelrail cosim ARGS``)."""
+    parser = ArgumentParser(prog=f"{PROG} cosim", description=DESCRIPTION)
+    _configure(parser)
+    try:
+        args = parser.parse_args(None if argv is None else list(argv))
+    except SystemExit as exc:
+        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
+    try:
+        return int(args.handler(args))
+    except (ValueError, OSError, RuntimeError) as exc:  # RuntimeError: FMUBuildError
+        return report_error(exc)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
