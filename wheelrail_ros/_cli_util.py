@@ -191,3 +191,21 @@ def progress_bar(quiet: bool, description: str) -> Iterator[Callable[[str, float
 def file_size_mb(path: str | os.PathLike[str]) -> float:
     """Return the size of the file at ``path`` in MB (10^6 bytes)."""
     return os.path.getsize(path) / 1e6
+
+
+def add_output_options(parser: argparse.ArgumentParser, plot_help: str) -> None:
+    """Add the usual ``--json | --csv FILE`` and ``--plot FILE.png`` options."""
+    out = parser.add_mutually_exclusive_group()
+    out.add_argument("--json", action="store_true", help="print one JSON object to stdout")
+    out.add_argument(
+        "--csv", metavar="FILE", default=None, help="write CSV to FILE ('-' for stdout)"
+    )
+    parser.add_argument("--plot", metavar="FILE.png", default=None, help=plot_help)
+
+
+def save_figure(fig: Any, path: str, dpi: int = 120) -> None:
+    """Write a matplotlib figure, turning an I/O failure into a one-line CLI error."""
+    try:
+        fig.savefig(path, dpi=dpi)
+    except OSError as exc:
+        raise CLIError(f"cannot write plot {path!r}: {exc.strerror or exc}") from None

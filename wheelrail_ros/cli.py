@@ -42,6 +42,7 @@ from ._cli_util import (
     PROG,
     ArgumentParser,
     CLIError,
+    add_output_options,
     file_size_mb,
     finite_float,
     frequency_grid,
@@ -50,6 +51,7 @@ from ._cli_util import (
     print_json,
     progress_bar,
     report_error,
+    save_figure,
     write_csv,
 )
 from .cli_cosim import _add_cosim
@@ -117,17 +119,7 @@ def _add_receptance(subparsers: Subparsers) -> None:
         help="the paper's finite track of N sleepers (eq. 24; the paper uses 40); "
         "default: the exactly periodic infinite track",
     )
-    out = p.add_mutually_exclusive_group()
-    out.add_argument("--json", action="store_true", help="print one JSON object to stdout")
-    out.add_argument(
-        "--csv", metavar="FILE", default=None, help="write CSV to FILE ('-' for stdout)"
-    )
-    p.add_argument(
-        "--plot",
-        metavar="FILE.png",
-        default=None,
-        help="also plot the magnitude (dB re 1 m/N) and phase to FILE.png",
-    )
+    add_output_options(p, plot_help="also plot the magnitude (dB re 1 m/N) and phase to FILE.png")
     p.set_defaults(handler=_run_receptance)
 
 
@@ -264,10 +256,7 @@ def _plot_receptance(
         f"xi = {meta['xi_m']:g} m\n{model}",
         fontsize=10,
     )
-    try:
-        fig.savefig(path, dpi=120)
-    except OSError as exc:
-        raise CLIError(f"cannot write plot {path!r}: {exc.strerror or exc}") from None
+    save_figure(fig, path)
 
 
 # --------------------------------------------------------------------------- green
@@ -329,16 +318,8 @@ def _add_green(subparsers: Subparsers) -> None:
     p.add_argument(
         "--dt", type=positive_float, default=25e-6, metavar="S", help="time step, s (25e-6)"
     )
-    out = p.add_mutually_exclusive_group()
-    out.add_argument("--json", action="store_true", help="print one JSON object to stdout")
-    out.add_argument(
-        "--csv", metavar="FILE", default=None, help="write CSV to FILE ('-' for stdout)"
-    )
-    p.add_argument(
-        "--plot",
-        metavar="FILE.png",
-        default=None,
-        help="also plot g (um/(N s)) over time (ms), as the paper's Figs. 9-13",
+    add_output_options(
+        p, plot_help="also plot g (um/(N s)) over time (ms), as the paper's Figs. 9-13"
     )
     p.set_defaults(handler=_run_green)
 
@@ -468,10 +449,7 @@ def _plot_green(
         f"{1e6 * meta['peak_m_per_ns']:.4g} \u00b5m/(N s) at {1e3 * meta['peak_time_s']:.3g} ms",
         fontsize=10,
     )
-    try:
-        fig.savefig(path, dpi=120)
-    except OSError as exc:
-        raise CLIError(f"cannot write plot {path!r}: {exc.strerror or exc}") from None
+    save_figure(fig, path)
 
 
 # --------------------------------------------------------------------------- precompute

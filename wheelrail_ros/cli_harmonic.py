@@ -27,11 +27,13 @@ import numpy as np
 from . import __version__, parameters
 from ._cli_util import (
     CLIError,
+    add_output_options,
     finite_float,
     frequency_grid,
     int_at_least,
     positive_float,
     print_json,
+    save_figure,
     write_csv,
 )
 
@@ -97,16 +99,8 @@ def _add_harmonic(subparsers: Subparsers) -> None:
         default=2000,
         help="number of frequencies, geometrically spaced (2000)",
     )
-    out = p.add_mutually_exclusive_group()
-    out.add_argument("--json", action="store_true", help="print one JSON object to stdout")
-    out.add_argument(
-        "--csv", metavar="FILE", default=None, help="write CSV to FILE ('-' for stdout)"
-    )
-    p.add_argument(
-        "--plot",
-        metavar="FILE.png",
-        default=None,
-        help="also plot receptances, displacement ratios and contact force (Figs. 14-16)",
+    add_output_options(
+        p, plot_help="also plot receptances, displacement ratios and contact force (Figs. 14-16)"
     )
     p.set_defaults(handler=_run_harmonic)
 
@@ -306,7 +300,4 @@ def _plot_harmonic(
     for ax in (ax_rec, ax_disp, ax_force):
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7)
-    try:
-        fig.savefig(path, dpi=120)
-    except OSError as exc:
-        raise CLIError(f"cannot write plot {path!r}: {exc.strerror or exc}") from None
+    save_figure(fig, path)

@@ -37,6 +37,7 @@ from ._cli_util import (
     positive_float,
     print_json,
     progress_bar,
+    save_figure,
 )
 
 Subparsers = Any  # argparse's _SubParsersAction (private type)
@@ -532,7 +533,4 @@ def _plot(
         f"kN over {summary['bays']} bays, peak {summary['peak_force_n'] / 1e3:.4g} kN",
         fontsize=10,
     )
-    try:
-        fig.savefig(path, dpi=120)
-    except OSError as exc:
-        raise CLIError(f"cannot write plot {path!r}: {exc.strerror or exc}") from None
+    save_figure(fig, path)
