@@ -385,14 +385,15 @@ def compute_green_matrix(
     offset = np.mod(shift, n_g)  # load position in its bay, in rows
     n_pairs = int(pair.max()) + 1
 
-    weights = filon_weights(f, t)
-    wf, wm = weights[0].real, weights[1].real
-    del weights
-
     def to_time(alpha: npt.NDArray[np.complex128], lag_index: npt.NDArray[np.int64]) -> Real:
         values = alpha.real.reshape(alpha.shape[0], -1)
         curv = _second_derivatives(omega, values, even=True)
-        g = (2.0 / np.pi) * (wf[lag_index] @ values + wm[lag_index] @ curv)
+        g = np.empty((lag_index.size, values.shape[1]))
+        # The quadrature weights, lags x frequencies, are made a block of lags at a
+        # time: all at once they would be the largest array of the computation.
+        for lo in range(0, lag_index.size, 256):
+            wf, wm = filon_weights(f, t[lag_index[lo : lo + 256]])
+            g[lo : lo + 256] = (2.0 / np.pi) * (wf.real @ values + wm.real @ curv)
         return g.reshape((lag_index.size,) + alpha.shape[1:])
 
     lx = _lagrange(rows * step, nodes)  # (n_g, n): response position in bay 0
@@ -408,10 +409,10 @@ def compute_green_matrix(
         else:
             alpha = solver.rail_response(xa, xb - p * d)[..., 1]
         g = to_time(alpha, used)  # (nused, n, n)
-        for lo in range(0, used.size, 512):
-            j = used[lo : lo + 512]
+        for lo in range(0, used.size, 128):
+            j = used[lo : lo + 128]
             mask = pair[:, j] == p
-            u = np.einsum("ia,jab->ijb", lx, g[lo : lo + 512])
+            u = np.einsum("ia,jab->ijb", lx, g[lo : lo + 128])
             if p == 0:
                 s = np.where(rows[:, None] > 0, offset[:, j] / np.maximum(rows, 1)[:, None], 0.0)
                 lb = _lagrange(np.clip(s, 0.0, 1.0).ravel() * d, nodes).reshape(s.shape + (n,))

@@ -336,7 +336,7 @@ class PeriodicTrack:
         nf = self.omega.size
         out = np.empty((nf, x.size, 3), dtype=complex)
         xf, xif = x.ravel(), xi.ravel()
-        chunk = max(16, int(4e6 // (18 * nf)))  # bounds the (nf, chunk, 3, 6) temporaries
+        chunk = max(16, int(1.5e6 // (36 * nf)))  # bounds the (nf, 2 chunk, 6, 6) temporaries
         for lo in range(0, xf.size, chunk):
             out[:, lo : lo + chunk] = self._rail_chunk(xf[lo : lo + chunk], xif[lo : lo + chunk])
         return out.reshape((nf,) + x.shape + (3,))
