@@ -60,7 +60,14 @@ setup(
         ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
         ('share/' + package_name + '/config', glob('config/*.yaml')),
         # The FMU's C sources, compiled by `wheelrail fmu` (wheelrail_ros/fmu_build.py).
-        ('share/' + package_name + '/fmu', ['fmu/modelDescription2.xml.in']),
+        (
+            'share/' + package_name + '/fmu',
+            [
+                'fmu/modelDescription2.xml.in',
+                'fmu/modelDescription3.xml.in',
+                'fmu/buildDescription.xml.in',
+            ],
+        ),
         (
             'share/' + package_name + '/fmu/src',
             glob('fmu/src/*.c') + glob('fmu/src/*.h') + glob('fmu/src/*.h.in'),

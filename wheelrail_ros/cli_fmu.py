@@ -7,6 +7,7 @@ Examples
     wheelrail fmu -o WheelRailTrack.fmu                 # the cached 24 m/s default matrix
     wheelrail fmu --green g.npz -o WheelRailTrack.fmu   # a matrix from `wheelrail precompute`
     wheelrail fmu --speed 30 --dt 2.5e-5 --profile rail.csv -o fast.fmu
+    wheelrail fmu --fmi-version 3 -o WheelRailTrack3.fmu  # FMI 3.0 Co-Simulation
 """
 
 from __future__ import annotations
@@ -32,8 +33,8 @@ from ._cli_util import (
 Subparsers = Any  # argparse's _SubParsersAction (private type)
 
 DESCRIPTION = (
-    "Build WheelRailTrack.fmu, an FMI Co-Simulation FMU of the wheel/rail contact on the "
-    "track's Green matrix (native C, the same step as the Python stepper). Inputs: "
+    "Build WheelRailTrack.fmu, an FMI 2.0 or 3.0 Co-Simulation FMU of the wheel/rail contact on "
+    "the track's Green matrix (native C, the same step as the Python stepper). Inputs: "
     "irregularity z_r (m, positive for a dip), static_load P0 (N) or wheel_displacement "
     "z_w (m); outputs: contact_force (N), displacements (m, positive downward), position, "
     "contact_loss. The matrix is --green FILE (from `wheelrail precompute`) or, without "
@@ -73,6 +74,14 @@ def _configure(p: argparse.ArgumentParser) -> None:
         metavar="FILE.csv",
         default=None,
         help="a rail profile x, z_r (m) shipped in the FMU and added to the irregularity input",
+    )
+    p.add_argument(
+        "--fmi-version",
+        type=int,
+        choices=(2, 3),
+        default=2,
+        help="FMI 2.0 or 3.0 Co-Simulation (default 2; FMI 3 holds the inputs over a "
+        "communication step: it has no input derivatives)",
     )
     p.add_argument(
         "-o", "--output", metavar="FILE.fmu", default="WheelRailTrack.fmu", help="the FMU to write"
@@ -123,11 +132,12 @@ def _run_fmu(args: argparse.Namespace) -> int:
         wheel=model.wheel,
         contact=model.contact,
         profile=args.profile,
+        fmi_version=args.fmi_version,
     )
     s = matrix.settings
     n_g, n_t = matrix.rail.shape
     print(
-        f"FMU (FMI 2.0 co-simulation) written: {out}, "
+        f"FMU (FMI {args.fmi_version}.0 co-simulation) written: {out}, "
         f"{file_size_mb(out):.1f} MB, matrix {n_g} x {n_t}, V = {s.speed:g} m/s, "
         f"dt = {s.dt:g} s, {time.perf_counter() - start:.1f} s"
     )

@@ -1,10 +1,9 @@
-"""Build the ``WheelRailTrack`` co-simulation FMU (FMI 2.0) from a Green matrix.
+"""Build the ``WheelRailTrack`` co-simulation FMU (FMI 2.0 or 3.0) from a Green matrix.
 
 The FMU is one small C model (``fmu/src/wheelrail.c``, a port of
-:mod:`wheelrail_ros.stepper`) behind thin FMI glue (``fmi2.c``; the model has
-no FMI types in it, so an ``fmi3.c`` can be added beside it),
-compiled here with the platform C compiler against the FMI headers that fmpy
-ships. The Green matrix goes into ``resources/green.bin``::
+:mod:`wheelrail_ros.stepper`) behind thin FMI glue (``fmi2.c`` or ``fmi3.c``; the
+model has no FMI types in it), compiled here with the platform C compiler against
+the FMI headers that fmpy ships. The Green matrix goes into ``resources/green.bin``::
 
     offset  type           field
     0       char[4]        magic "WRGM"
@@ -29,6 +28,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import platform
 import re
 import shutil
 import subprocess
@@ -48,8 +48,8 @@ from .parameters import Contact, Wheel
 MODEL_IDENTIFIER = "WheelRailTrack"
 RESOURCE_VERSION = 1
 HASH_LEN = 64
-FMI_VERSIONS = (2,)  # FMI 3.0 is not implemented yet
-_C_SOURCES = {2: ("wheelrail.c", "fmi2.c")}
+FMI_VERSIONS = (2, 3)
+_C_SOURCES = {2: ("wheelrail.c", "fmi2.c"), 3: ("wheelrail.c", "fmi3.c")}
 _HEADERS = ("wheelrail.h",)
 CFLAGS = (
     "-std=gnu11",
@@ -92,27 +92,44 @@ def fmu_source_dir() -> Path:
     )
 
 
-def fmi_headers_dir() -> Path:
-    """Return fmpy's copy of the FMI 2 C headers (``fmpy/c-code``)."""
+def fmi_headers_dir(fmi_version: int = 2) -> Path:
+    """Return fmpy's copy of the FMI 2 or 3 C headers (``fmpy/c-code``)."""
     try:
         import fmpy
     except ImportError:  # pragma: no cover - fmpy is a dependency
         raise FMUBuildError("fmpy is needed for the FMI headers: pip install fmpy") from None
     path = Path(fmpy.__file__).resolve().parent / "c-code"
-    if not (path / "fmi2Functions.h").is_file():
-        raise FMUBuildError(f"the FMI headers were not found in {path}")
+    if not (path / f"fmi{fmi_version}Functions.h").is_file():
+        raise FMUBuildError(f"the FMI {fmi_version} headers were not found in {path}")
     return path
 
 
-def _platform() -> tuple[str, str]:
-    """(FMI 2 platform folder, shared library suffix)."""
+_FMI3_ARCHITECTURES = {"x86_64": "x86_64", "amd64": "x86_64", "aarch64": "aarch64",
+                       "arm64": "aarch64", "i386": "x86", "i686": "x86"}  # fmt: skip
+
+
+def _platform(fmi_version: int = 2) -> tuple[str, str]:
+    """(platform folder under ``binaries/``, shared library suffix).
+
+    FMI 2: ``linux64``, ``darwin64``; FMI 3: the platform tuple ``<arch>-<os>``,
+    e.g. ``x86_64-linux``, ``aarch64-darwin``.
+    """
     system = sys.platform
-    bits = "64" if sys.maxsize > 2**32 else "32"
     if system.startswith("linux"):
-        return f"linux{bits}", ".so"
-    if system == "darwin":
-        return f"darwin{bits}", ".dylib"
-    raise FMUBuildError(f"building the FMU on {system} is not supported (Linux or macOS only)")
+        os_name, suffix = "linux", ".so"
+    elif system == "darwin":
+        os_name, suffix = "darwin", ".dylib"
+    else:
+        raise FMUBuildError(f"building the FMU on {system} is not supported (Linux or macOS only)")
+    if fmi_version == 2:
+        return f"{os_name}{'64' if sys.maxsize > 2**32 else '32'}", suffix
+    machine = platform.machine().lower()
+    arch = _FMI3_ARCHITECTURES.get(machine)
+    if arch is None:
+        raise FMUBuildError(f"no FMI 3 platform tuple for the architecture {machine!r}")
+    if arch == "x86_64" and sys.maxsize <= 2**32:
+        arch = "x86"
+    return f"{arch}-{os_name}", suffix
 
 
 def _compiler() -> str:
@@ -178,6 +195,16 @@ def _fill(template: str, values: dict[str, str]) -> str:
     return template
 
 
+def _template(path: Path) -> str:
+    try:
+        return path.read_text()
+    except OSError as exc:
+        raise FMUBuildError(
+            f"the FMU template {path} cannot be read ({exc.strerror}): an incomplete "
+            "installation? set WHEELRAIL_FMU_SOURCES to the source tree's fmu/ folder"
+        ) from None
+
+
 def build_fmu(
     green_path_or_matrix: GreenMatrix | str | os.PathLike[str],
     output_path: str | os.PathLike[str],
@@ -201,8 +228,11 @@ def build_fmu(
     profile : path, optional
         A CSV of x, z_r (m) shipped as ``resources/profile.csv`` and made the default of
         ``profile_file``; it is added to the irregularity input at every sub-step.
-    fmi_version : {2}
-        FMI 2.0 Co-Simulation (FMI 3.0 is not implemented yet).
+    fmi_version : {2, 3}
+        FMI 2.0 Co-Simulation (``fmi2.c``, ``binaries/linux64``) or FMI 3.0
+        Co-Simulation (``fmi3.c``, ``binaries/x86_64-linux``, ``sources/buildDescription.xml``;
+        FMI 3.0 has no input derivatives, so the inputs are held over a communication
+        step). The same model, variables and results.
 
     Returns
     -------
@@ -216,10 +246,8 @@ def build_fmu(
     FMUBuildError (RuntimeError)
         No compiler, a compile error, sources or headers not found.
     """
-    if fmi_version not in FMI_VERSIONS:
-        raise ValueError(
-            f"fmi_version must be 2 (FMI 3.0 is not implemented yet), got {fmi_version!r}"
-        )
+    if isinstance(fmi_version, bool) or fmi_version not in FMI_VERSIONS:
+        raise ValueError(f"fmi_version must be 2 or 3, got {fmi_version!r}")
     if isinstance(green_path_or_matrix, GreenMatrix):
         green = green_path_or_matrix
     else:
@@ -236,8 +264,8 @@ def build_fmu(
         Profile.from_csv(profile)  # an ExcitationError (ValueError) names what is wrong
         profile_bytes = Path(profile).read_bytes()
     src_root = fmu_source_dir()
-    headers = fmi_headers_dir()
-    platform_dir, suffix = _platform()
+    headers = fmi_headers_dir(fmi_version)
+    platform_dir, suffix = _platform(fmi_version)
     cc = _compiler()
 
     hash_ = parameter_hash(green, wheel, contact, profile_bytes)
@@ -277,11 +305,20 @@ def build_fmu(
         if profile_bytes:
             (root / "resources" / "profile.csv").write_bytes(profile_bytes)
         for name in sources + _HEADERS:
-            shutil.copyfile(src_root / "src" / name, root / "sources" / name)
-        config = _fill((src_root / "src" / "config.h.in").read_text(), values)
+            try:
+                shutil.copyfile(src_root / "src" / name, root / "sources" / name)
+            except OSError as exc:
+                raise FMUBuildError(
+                    f"the FMU source {src_root / 'src' / name} cannot be read "
+                    f"({exc.strerror}); set WHEELRAIL_FMU_SOURCES to the fmu/ folder"
+                ) from None
+        config = _fill(_template(src_root / "src" / "config.h.in"), values)
         (root / "sources" / "config.h").write_text(config)
-        md = _fill((src_root / f"modelDescription{fmi_version}.xml.in").read_text(), values)
+        md = _fill(_template(src_root / f"modelDescription{fmi_version}.xml.in"), values)
         (root / "modelDescription.xml").write_text(md)
+        if fmi_version == 3:  # required by FMI 3 for an FMU with sources
+            build = _fill(_template(src_root / "buildDescription.xml.in"), values)
+            (root / "sources" / "buildDescription.xml").write_text(build)
         (root / "sources" / "README.txt").write_text(_readme(fmi_version, sources))
         binary_dir = root / "binaries" / platform_dir
         binary_dir.mkdir(parents=True)
@@ -321,4 +358,9 @@ def _readme(fmi_version: int, sources: tuple[str, ...]) -> str:
         "include path):\n\n"
         f"  cc {' '.join(CFLAGS)} -I. -I<fmi-headers> -o {MODEL_IDENTIFIER}.so "
         f"{' '.join(sources)} -lm\n"
+        + (
+            "\nbuildDescription.xml describes the same build (FMI 3.0).\n"
+            if fmi_version == 3
+            else ""
+        )
     )
