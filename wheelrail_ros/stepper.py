@@ -303,7 +303,12 @@ class Stepper:
         self.start = float(start)
         self._start_index = round(k)
         self._rail_w = convolution_weights(green.rail, s.dt)
-        self._sleeper_w = convolution_weights(green.sleeper, s.dt)
+        # Without the sleeper output its weights are never read: skip the 32 MB.
+        self._sleeper_w = (
+            convolution_weights(green.sleeper, s.dt)
+            if self.sleeper
+            else np.zeros((1, green.sleeper.shape[1]))
+        )
         self._one = (np.zeros(1), np.zeros(1), np.zeros(1), np.zeros((1, 5)))
         self._params = np.zeros(8)
         self.set_parameters(wheel, contact)
