@@ -36,10 +36,8 @@ import json
 import math
 import os
 import shutil
-import subprocess
 import tempfile
 import uuid
-import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -57,15 +55,16 @@ from .coupling import (
 )
 from .excitation import Excitation
 from .fmu_build import (
-    CFLAGS,
     FMUBuildError,
     _compiler,  # private helpers of fmu_build, reused on purpose
     _fill,
     _num,
     _platform,
     build_fmu,
+    compile_sources,
     fmi_headers_dir,
     fmu_source_dir,
+    zip_fmu,
 )
 from .green_matrix import GreenMatrix
 from .parameters import Contact, Wheel
@@ -142,27 +141,8 @@ def build_vehicle_fmu(
         binary_dir = root / "binaries" / platform_dir
         binary_dir.mkdir(parents=True)
         library = binary_dir / (VEHICLE_MODEL_IDENTIFIER + suffix)
-        cmd = [cc, *CFLAGS, f"-I{root / 'sources'}", f"-I{headers}", "-o", str(library)]
-        cmd += [str(root / "sources" / n) for n in _VEHICLE_SOURCES] + ["-lm"]
-        try:
-            result = subprocess.run(cmd, capture_output=True, text=True, check=False)
-        except OSError as exc:
-            raise FMUBuildError(f"cannot run the C compiler {cc}: {exc}") from None
-        if result.returncode != 0:
-            raise FMUBuildError(
-                f"compiling the vehicle FMU failed ({' '.join(cmd)}):\n{result.stderr.strip()}"
-            )
-        fd, partial = tempfile.mkstemp(dir=output.parent, prefix=output.name, suffix=".tmp")
-        os.close(fd)
-        try:
-            with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zf:
-                for path in sorted(root.rglob("*")):
-                    if path.is_file():
-                        zf.write(path, path.relative_to(root).as_posix())
-            os.replace(partial, output)
-        finally:
-            if os.path.exists(partial):
-                os.unlink(partial)
+        compile_sources(cc, headers, root, _VEHICLE_SOURCES, library, "the vehicle FMU")
+        zip_fmu(root, output)
     return output
 
 

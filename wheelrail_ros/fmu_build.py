@@ -36,6 +36,7 @@ import sys
 import tempfile
 import uuid
 import zipfile
+from collections.abc import Sequence
 from pathlib import Path
 from xml.sax.saxutils import escape
 
@@ -323,28 +324,41 @@ def build_fmu(
         binary_dir = root / "binaries" / platform_dir
         binary_dir.mkdir(parents=True)
         library = binary_dir / (MODEL_IDENTIFIER + suffix)
-        cmd = [cc, *CFLAGS, f"-I{root / 'sources'}", f"-I{headers}", "-o", str(library)]
-        cmd += [str(root / "sources" / n) for n in sources] + ["-lm"]
-        try:
-            result = subprocess.run(cmd, capture_output=True, text=True, check=False)
-        except OSError as exc:
-            raise FMUBuildError(f"cannot run the C compiler {cc}: {exc}") from None
-        if result.returncode != 0:
-            raise FMUBuildError(
-                f"compiling the FMU failed ({' '.join(cmd)}):\n{result.stderr.strip()}"
-            )
-        fd, partial = tempfile.mkstemp(dir=output.parent, prefix=output.name, suffix=".tmp")
-        os.close(fd)
-        try:
-            with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zf:
-                for path in sorted(root.rglob("*")):
-                    if path.is_file():
-                        zf.write(path, path.relative_to(root).as_posix())
-            os.replace(partial, output)
-        finally:
-            if os.path.exists(partial):
-                os.unlink(partial)
+        compile_sources(cc, headers, root, sources, library, "the FMU")
+        zip_fmu(root, output)
     return output
+
+
+def compile_sources(
+    cc: str, headers: Path, root: Path, sources: Sequence[str], library: Path, what: str
+) -> None:
+    """Compile ``root/sources/<sources>`` into the shared ``library`` (CFLAGS, libm)."""
+    cmd = [cc, *CFLAGS, f"-I{root / 'sources'}", f"-I{headers}", "-o", str(library)]
+    cmd += [str(root / "sources" / n) for n in sources] + ["-lm"]
+    try:
+        result = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    except OSError as exc:
+        raise FMUBuildError(f"cannot run the C compiler {cc}: {exc}") from None
+    if result.returncode != 0:
+        raise FMUBuildError(f"compiling {what} failed ({' '.join(cmd)}):\n{result.stderr.strip()}")
+
+
+def zip_fmu(root: Path, output: Path) -> None:
+    """Zip the FMU folder ``root`` into ``output``, atomically, honouring the umask."""
+    fd, partial = tempfile.mkstemp(dir=output.parent, prefix=output.name, suffix=".tmp")
+    os.close(fd)
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(partial, 0o666 & ~umask)  # mkstemp's 0600 would survive os.replace
+    try:
+        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zf:
+            for path in sorted(root.rglob("*")):
+                if path.is_file():
+                    zf.write(path, path.relative_to(root).as_posix())
+        os.replace(partial, output)
+    finally:
+        if os.path.exists(partial):
+            os.unlink(partial)
 
 
 def _readme(fmi_version: int, sources: tuple[str, ...]) -> str:
