@@ -91,3 +91,24 @@ def test_installed_package_is_imported():
     module_file = Path(wheelrail_ros.__file__).resolve()
     assert REPO_ROOT / PACKAGE not in module_file.parents
     assert 'site-packages' in module_file.parts
+
+
+@pytest.mark.parametrize('ros_distro, expected', [(None, True), ('jazzy', False)])
+def test_install_requires_depend_on_a_sourced_ros(ros_distro, expected, monkeypatch):
+    # Plain pip: everything from PyPI, the ROS wheels included. A sourced ROS 2
+    # (ROS_DISTRO set): nothing from pip; package.xml and rosdep provide it.
+    import runpy
+
+    import setuptools
+
+    captured = {}
+    monkeypatch.setattr(setuptools, 'setup', lambda **kw: captured.update(kw))
+    if ros_distro is None:
+        monkeypatch.delenv('ROS_DISTRO', raising=False)
+    else:
+        monkeypatch.setenv('ROS_DISTRO', ros_distro)
+    monkeypatch.chdir(REPO_ROOT)
+    runpy.run_path(str(REPO_ROOT / 'setup.py'), run_name='__main__')
+    requires = captured['install_requires']
+    assert ('ros-jazzy-rclpy[fastrtps]' in requires) is expected
+    assert ('numpy' in requires) is expected
