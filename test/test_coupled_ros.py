@@ -39,7 +39,7 @@ def setup(tmp_path_factory):
     root = tmp_path_factory.mktemp("coupled")
     matrix = root / "cheap.npz"
     compute_green_matrix(MODEL.track, CHEAP).save(matrix)
-    xs = np.linspace(-1.0, 3.0, 4001)
+    xs = np.linspace(-1.0, 3.0, 40001)  # 0.1 mm: linear interpolation of the flat to ~3 N
     profile = root / "flat.csv"
     np.savetxt(profile, np.c_[xs, FLAT(xs)], delimiter=",")
     return matrix, profile, Profile(tuple(xs), tuple(FLAT(xs)))
@@ -51,19 +51,21 @@ def _exe(name):
     return str(Path(get_package_prefix("wheelrail_ros")) / "lib" / "wheelrail_ros" / name)
 
 
-def _run_coupled(setup, tmp_path, step):
+def _run_coupled(setup, tmp_path, step, coupling="displacement"):
     matrix, profile, _ = setup
-    out = tmp_path / f"coupled-{step:g}.csv"
+    out = tmp_path / f"coupled-{coupling}-{step:g}.csv"
     track = subprocess.Popen(
         [_exe("track_node"), "--ros-args",
          "-p", f"green_matrix_file:={matrix}", "-p", "speed:=0.0", "-p", "dt:=0.0",
-         "-p", "memory:=0.0", "-p", "stepping_mode:=lockstep", "-p", "coupling:=displacement",
+         "-p", "memory:=0.0", "-p", "stepping_mode:=lockstep",
+         "-p", f"coupling:={_track(coupling)}",
          "-p", "initial_state:=preloaded", "-p", f"irregularity_profile:={profile}"],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
     )  # fmt: skip
     try:
         vehicle = subprocess.run(
             [_exe("vehicle_node"), "--ros-args",
+             "-p", f"coupling:={coupling}",
              "-p", f"communication_step:={step}", "-p", f"duration:={DURATION}",
              "-p", f"output_file:={out}"],
             capture_output=True, text=True, timeout=300,
@@ -74,6 +76,32 @@ def _run_coupled(setup, tmp_path, step):
     assert vehicle.returncode == 0, vehicle.stderr + track_log
     assert track.returncode == 0, track_log
     return np.loadtxt(out, delimiter=",")
+
+
+def _track(coupling):
+    return "displacement" if coupling == "displacement" else "wheel"
+
+
+def _in_process_wheel_inside(setup, step):
+    """The vehicle sends the load on the wheel; the track owns the wheel."""
+    matrix, _, profile = setup
+    green = load_green_matrix(matrix)
+    vehicle = load_vehicle()
+    track = Stepper(green, MODEL.wheel, MODEL.contact, coupling="wheel", initial="preloaded")
+    state = static_state(vehicle, track.wheel_displacement, wheel_inside=True)
+    propagate = hold_propagator(vehicle, step, wheel_inside=True)
+    sub = round(step / green.settings.dt)
+    z_u, v_u, load_prev = track.wheel_displacement, track.wheel_velocity, MODEL.wheel.static_load
+    forces = [track.force]
+    for _ in range(round(DURATION / step)):
+        state = propagate(state, np.array([1.0, z_u, v_u]))
+        full = np.array([state[0], state[1], z_u, v_u])
+        load = vehicle.unsprung_mass * vehicle.gravity + vehicle.suspension_force(full)
+        path = load_prev + (load - load_prev) * np.arange(1, sub + 1) / sub
+        out = track.advance(static_load=path, roughness=profile(track.positions(sub)))
+        z_u, v_u, load_prev = track.wheel_displacement, track.wheel_velocity, load
+        forces.append(out["force"][-1])
+    return np.array(forces)
 
 
 def _in_process(setup, step):
@@ -127,3 +155,21 @@ def test_coupled_nodes_converge_to_the_monolithic_result(setup, tmp_path):
     # Measured on this matrix with the in-process loop: 0.027 (H = dt), 0.19 (H = 5 dt).
     assert errors[0] < 0.04
     assert errors[1] > 2 * errors[0]
+
+
+def test_wheel_inside_coupling_over_ros_reproduces_the_in_process_loop(setup, tmp_path):
+    from wheelrail_ros.coupling import monolithic
+
+    step = 5 * CHEAP.dt
+    result = _run_coupled(setup, tmp_path, step, coupling="wheel")
+    expected = _in_process_wheel_inside(setup, step)
+    assert result.shape[0] == expected.size
+    np.testing.assert_allclose(result[:, 1], expected, rtol=1e-9)
+    # Coupling at the soft suspension stays close to the monolithic run even at 5 dt
+    # (measured in-process on this matrix: 2.2e-3 P0, against 0.19 P0 for displacement
+    # coupling at the same step; 2e-7 at H = dt).
+    matrix = setup[0]
+    reference = monolithic(load_green_matrix(matrix), load_vehicle(), DURATION, excitation=FLAT)
+    ref = np.interp(result[:, 0], reference.time, reference.force)
+    error = np.max(np.abs(result[:, 1] - ref)) / load_vehicle().static_load
+    assert error < 5e-3, error

@@ -17,6 +17,12 @@ positive downward (MODEL.md); every message carries them with z up:
   receives ``-P`` along z.
 - ``static_load`` (std_msgs/Float64): the static wheel load P0, N, >= 0 (a
   downward load on the rail, the magnitude of the weight).
+- ``static_load_stamped`` (geometry_msgs/WrenchStamped, wheel coupling): the load
+  on the wheel from a vehicle model, ``force.z = -P0`` (it pushes the wheel down);
+  in lockstep mode its stamp is the time to advance to, and P0 is interpolated
+  linearly over the sub-steps from the previous value.
+- ``wheel_velocity`` (geometry_msgs/TwistStamped, out in wheel coupling):
+  ``twist.linear.z`` the wheel's vertical velocity, m/s, z up; ``linear.x`` = V.
 - ``wheel_position`` (PointStamped): ``point.x`` the wheel position along the
   track, m. It checks that the vehicle runs at the Green matrix's speed and, in
   lockstep mode with wheel coupling, its stamp is the time to advance to.
@@ -136,7 +142,7 @@ def _stamp_seconds(stamp: Any) -> float:
 
 def _make_node_class():  # noqa: ANN202, C901 - rclpy is imported only when the node runs
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-    from geometry_msgs.msg import PointStamped, WrenchStamped
+    from geometry_msgs.msg import PointStamped, TwistStamped, WrenchStamped
     from rcl_interfaces.msg import (
         FloatingPointRange,
         IntegerRange,
@@ -192,9 +198,15 @@ def _make_node_class():  # noqa: ANN202, C901 - rclpy is imported only when the 
                 self.create_subscription(
                     PointStamped, "wheel_displacement", self._on_wheel_displacement, qin
                 )
-                self.pub_wheel = None
+                self.pub_wheel = self.pub_wheel_velocity = None
             else:
+                self.create_subscription(
+                    WrenchStamped, "static_load_stamped", self._on_static_load_stamped, qin
+                )
                 self.pub_wheel = self.create_publisher(PointStamped, "wheel_displacement", qout)
+                self.pub_wheel_velocity = self.create_publisher(
+                    TwistStamped, "wheel_velocity", qout
+                )
             self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
             self._timer = None
             if self.mode == "timer":
@@ -318,6 +330,21 @@ def _make_node_class():  # noqa: ANN202, C901 - rclpy is imported only when the 
                 return
             self._static_load = msg.data
 
+        def _on_static_load_stamped(self, msg: WrenchStamped) -> None:
+            load = -msg.wrench.force.z  # the load pushes the wheel down: force.z = -P0
+            if not math.isfinite(load) or load < 0.0:
+                self._reject(
+                    "static_load",
+                    f"static_load_stamped force.z = {-load!r} N must be <= 0: ignored",
+                )
+                return
+            if self.mode == "lockstep":
+                self._advance_to(
+                    _stamp_seconds(msg.header.stamp), None, msg.header.stamp, load_target=load
+                )
+            else:
+                self._static_load = load
+
         def _check_position(self, x: float, t: float | None) -> bool:
             if not math.isfinite(x):
                 self._reject("position", f"wheel_position x = {x!r} is not finite: ignored")
@@ -326,7 +353,7 @@ def _make_node_class():  # noqa: ANN202, C901 - rclpy is imported only when the 
                 self._reject(
                     "backwards",
                     f"wheel_position x = {x:.6g} m goes backwards (last {self._last_position:.6g}"
-                    " m): ignored"
+                    " m): ignored",
                 )
                 return False
             self._last_position = x
@@ -363,22 +390,31 @@ def _make_node_class():  # noqa: ANN202, C901 - rclpy is imported only when the 
                 self._wheel_in = -z
 
         # -- stepping ----------------------------------------------------------------
-        def _advance_to(self, t: float, wheel_target: float | None, stamp: Any) -> None:
+        def _advance_to(
+            self,
+            t: float,
+            wheel_target: float | None,
+            stamp: Any,
+            load_target: float | None = None,
+        ) -> None:
             steps = t / self.stepper.dt - self.stepper.n_steps
             n = round(steps)
             if n < 0:
                 self._reject(
                     "time",
                     f"request for t = {t:.9g} s is before the simulated time "
-                    f"{self.stepper.time:.9g} s: ignored"
+                    f"{self.stepper.time:.9g} s: ignored",
                 )
                 return
             if abs(steps - n) > 1e-6:
                 self._last_problem = f"t = {t:.9g} s is not on the dt grid: rounded"
-            self._advance(n, wheel_target)
+            self._advance(n, wheel_target, load_target)
             self._publish(stamp)
 
-        def _advance(self, n: int, wheel_target: float | None = None) -> None:
+        def _advance(
+            self, n: int, wheel_target: float | None = None, load_target: float | None = None
+        ) -> None:
+            # A request for the current time (n = 0) only re-publishes: inputs stay held.
             if n <= 0 or self._halted:
                 return
             s = self.stepper
@@ -396,13 +432,12 @@ def _make_node_class():  # noqa: ANN202, C901 - rclpy is imported only when the 
                 frac = (1.0 + np.arange(n)) / n
                 kwargs["wheel_displacement"] = start + (target - start) * frac
                 self._wheel_in = target
+            frac = (1.0 + np.arange(n)) / n
+            load = self._static_load if load_target is None else load_target
+            static_load = self._static_load + (load - self._static_load) * frac
+            self._static_load = load
             cpu = time.perf_counter()
-            s.advance(
-                n,
-                roughness=np.broadcast_to(zr, (n,)),
-                static_load=np.full(n, self._static_load),
-                **kwargs,
-            )
+            s.advance(n, roughness=np.broadcast_to(zr, (n,)), static_load=static_load, **kwargs)
             self._cpu += time.perf_counter() - cpu
             self._sim_advanced += n * s.dt
 
@@ -446,6 +481,11 @@ def _make_node_class():  # noqa: ANN202, C901 - rclpy is imported only when the 
                 wheel.point.x = s.position
                 wheel.point.z = -s.wheel_displacement
                 self.pub_wheel.publish(wheel)
+                velocity = TwistStamped()
+                velocity.header = force.header
+                velocity.twist.linear.x = s.speed
+                velocity.twist.linear.z = -s.wheel_velocity
+                self.pub_wheel_velocity.publish(velocity)
 
         def _publish_diagnostics(self) -> None:
             s = self.stepper
