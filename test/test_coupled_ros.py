@@ -173,3 +173,20 @@ def test_wheel_inside_coupling_over_ros_reproduces_the_in_process_loop(setup, tm
     ref = np.interp(result[:, 0], reference.time, reference.force)
     error = np.max(np.abs(result[:, 1] - ref)) / load_vehicle().static_load
     assert error < 5e-3, error
+
+
+def test_coupled_launch_file_starts_both_nodes():
+    import ast
+
+    from ament_index_python.packages import get_package_share_directory
+
+    path = Path(get_package_share_directory("wheelrail_ros")) / "launch" / "coupled.launch.py"
+    tree = ast.parse(path.read_text())
+    executables = {
+        k.value.value
+        for n in ast.walk(tree)
+        if isinstance(n, ast.Call) and isinstance(n.func, ast.Name) and n.func.id == "Node"
+        for k in n.keywords
+        if k.arg == "executable"
+    }
+    assert executables == {"track_node", "vehicle_node"}
