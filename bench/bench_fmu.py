@@ -120,16 +120,22 @@ def main() -> None:
         fmu = build_fmu(green, Path(tmp) / "WheelRailTrack.fmu")
         print(f"build_fmu: {time.perf_counter() - start:.1f} s, {fmu.stat().st_size / 1e6:.1f} MB")
         t_fmu, f_fmu = bench_fmu(fmu, args.duration, args.step, args.repeat)
+        mixed = build_fmu(green, Path(tmp) / "mixed.fmu", precision="mixed")
+        t_mixed, f_mixed = bench_fmu(mixed, args.duration, args.step, args.repeat)
     t_cosim, t_batch, f_py = bench_python(green, args.duration, args.step, args.repeat)
     rel = np.max(np.abs(f_fmu - f_py)) / np.max(np.abs(f_py))
     bandwidth = n_sub * n_t * 8 / t_fmu["raw"] / 1e9
     for label, t in (("FMU via fmpy, doStep 1 ms", t_fmu["fmpy"]),
                      ("FMU via raw ctypes, doStep 1 ms", t_fmu["raw"]),
+                     ("mixed-precision FMU via fmpy", t_mixed["fmpy"]),
+                     ("mixed-precision FMU via raw ctypes", t_mixed["raw"]),
                      ("Python stepper, advance per 1 ms", t_cosim),
                      ("Python stepper, one advance call", t_batch)):  # fmt: skip
         print(f"{label:36s} {t:7.3f} s  {n_sub / t:10.0f} steps/s  "
               f"{args.duration / t:6.1f} x real time")  # fmt: skip
     print(f"FMU matrix stream {bandwidth:.1f} GB/s; FMU vs Python force: max rel. diff {rel:.2e}")
+    mixed_rel = np.max(np.abs(f_mixed - f_py)) / np.max(np.abs(f_py))
+    print(f"mixed-precision FMU vs exact Python force: max rel. diff {mixed_rel:.2e}")
 
 
 if __name__ == "__main__":

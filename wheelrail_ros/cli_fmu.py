@@ -8,6 +8,7 @@ Examples
     wheelrail fmu --green g.npz -o WheelRailTrack.fmu   # a matrix from `wheelrail precompute`
     wheelrail fmu --speed 30 --dt 2.5e-5 --profile rail.csv -o fast.fmu
     wheelrail fmu --fmi-version 3 -o WheelRailTrack3.fmu  # FMI 3.0 Co-Simulation
+    wheelrail fmu --precision mixed -o fast.fmu            # float32 far tail, ~1.6x faster
 """
 
 from __future__ import annotations
@@ -84,6 +85,14 @@ def _configure(p: argparse.ArgumentParser) -> None:
         "communication step: it has no input derivatives)",
     )
     p.add_argument(
+        "--precision",
+        choices=("float64", "mixed"),
+        default="float64",
+        help="rail weights all float64 (exact, the default), or mixed: lags from 10 ms on "
+        "in float32, nearly half the bytes per sub-step, the contact force within ~2e-8 "
+        "of the exact one (it equals Stepper(tail_float32_after=0.01))",
+    )
+    p.add_argument(
         "-o", "--output", metavar="FILE.fmu", default="WheelRailTrack.fmu", help="the FMU to write"
     )
     p.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
@@ -133,6 +142,7 @@ def _run_fmu(args: argparse.Namespace) -> int:
         contact=model.contact,
         profile=args.profile,
         fmi_version=args.fmi_version,
+        precision=args.precision,
     )
     s = matrix.settings
     n_g, n_t = matrix.rail.shape

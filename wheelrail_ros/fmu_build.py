@@ -50,6 +50,8 @@ MODEL_IDENTIFIER = "WheelRailTrack"
 RESOURCE_VERSION = 1
 HASH_LEN = 64
 FMI_VERSIONS = (2, 3)
+PRECISIONS = ("float64", "mixed")
+MIXED_TAIL_AFTER_S = 0.01  # lags from 10 ms on are stored as float32 with precision="mixed"
 _C_SOURCES = {2: ("wheelrail.c", "fmi2.c"), 3: ("wheelrail.c", "fmi3.c")}
 _HEADERS = ("wheelrail.h",)
 CFLAGS = (
@@ -146,7 +148,11 @@ def _num(value: float) -> str:
 
 
 def parameter_hash(
-    green: GreenMatrix, wheel: Wheel, contact: Contact, profile_bytes: bytes | None
+    green: GreenMatrix,
+    wheel: Wheel,
+    contact: Contact,
+    profile_bytes: bytes | None,
+    precision: str = "float64",
 ) -> str:
     """SHA-256 identity of an FMU: the matrix (track, settings, content) and the defaults."""
     content = hashlib.sha256()
@@ -161,6 +167,8 @@ def parameter_hash(
         "contact": [contact.hertz_constant, contact.linear_stiffness],
         "profile": hashlib.sha256(profile_bytes).hexdigest() if profile_bytes else None,
     }
+    if precision != "float64":  # the exact build keeps the identity it always had
+        identity["precision"] = precision
     return hashlib.sha256(json.dumps(identity, sort_keys=True).encode()).hexdigest()
 
 
@@ -214,6 +222,7 @@ def build_fmu(
     contact: Contact | None = None,
     profile: str | os.PathLike[str] | None = None,
     fmi_version: int = 2,
+    precision: str = "float64",
 ) -> Path:
     """Build ``WheelRailTrack.fmu`` (co-simulation) for a Green matrix.
 
@@ -234,6 +243,12 @@ def build_fmu(
         Co-Simulation (``fmi3.c``, ``binaries/x86_64-linux``, ``sources/buildDescription.xml``;
         FMI 3.0 has no input derivatives, so the inputs are held over a communication
         step). The same model, variables and results.
+    precision : {"float64", "mixed"}
+        How the rail weights are stored. ``"mixed"`` keeps lags up to 10 ms in
+        float64 and the far tail in float32 (:data:`MIXED_TAIL_AFTER_S`), which
+        nearly halves the bytes streamed per sub-step; the contact force then
+        differs from the exact one by about 2e-8 (0.004 N in a 197 kN impact)
+        and equals ``Stepper(..., tail_float32_after=MIXED_TAIL_AFTER_S)``.
 
     Returns
     -------
@@ -249,6 +264,9 @@ def build_fmu(
     """
     if isinstance(fmi_version, bool) or fmi_version not in FMI_VERSIONS:
         raise ValueError(f"fmi_version must be 2 or 3, got {fmi_version!r}")
+    if precision not in PRECISIONS:
+        raise ValueError(f"precision must be one of {', '.join(PRECISIONS)}, got {precision!r}")
+    tail_after = MIXED_TAIL_AFTER_S if precision == "mixed" else -1.0
     if isinstance(green_path_or_matrix, GreenMatrix):
         green = green_path_or_matrix
     else:
@@ -269,7 +287,7 @@ def build_fmu(
     platform_dir, suffix = _platform(fmi_version)
     cc = _compiler()
 
-    hash_ = parameter_hash(green, wheel, contact, profile_bytes)
+    hash_ = parameter_hash(green, wheel, contact, profile_bytes, precision)
     guid = "{" + str(uuid.UUID(hash_[:32])) + "}"
     n_g, n_t = green.rail.shape
     s = green.settings
@@ -296,6 +314,7 @@ def build_fmu(
         "SPACING": _num(green.track.sleeper.spacing),
         "N_POSITIONS": str(n_g),
         "N_LAGS": str(n_t),
+        "TAIL_FLOAT32_AFTER": _num(tail_after),
     }
     sources = _C_SOURCES[fmi_version]
     with tempfile.TemporaryDirectory(prefix="wheelrail-fmu-") as tmp:

@@ -65,6 +65,23 @@ _O_P, _O_ZW, _O_W, _O_S, _O_ITER = range(5)
 MAX_ITERATIONS = 60
 
 
+def round_tail(weights: Real, dt: float, after: float) -> Real:
+    """Round the weights of lags at or beyond ``after`` seconds to float32 values.
+
+    The far tail of a Green matrix row is small (beyond 10 ms under a tenth of the
+    peak), so float32 there changes the default case's contact force by at most
+    0.004 N in 197 kN (2e-8), while a row to stream shrinks from 32 to 17.6 KB.
+    The C stepper of the FMU stores that tail as float32; this gives Python the
+    very same doubles, so the two stay equal.
+    """
+    if not (math.isfinite(after) and after >= 0.0):
+        raise ValueError(f"tail_float32_after must be a time >= 0 s, got {after!r}")
+    split = min(weights.shape[1], max(1, round(after / dt)))
+    out = weights.copy()
+    out[:, split:] = out[:, split:].astype(np.float32).astype(np.float64)
+    return out
+
+
 def convolution_weights(green: Real, dt: float) -> Real:
     """Per-lag weights of eq. (40): ``w_n = sum_m weights[row, m] P_{n-m}``, m/N.
 
@@ -259,6 +276,14 @@ class Stepper:
         P0 applied at t = 0 (a transient of 0.15-0.2 s). ``"preloaded"``: a
         force history of P0 over the whole memory and the matching static
         deflections, as if the wheel had been rolling for T.
+    sleeper : bool
+        Also convolve the sleeper matrix for the displacement of the sleeper
+        nearest the contact point (NaN otherwise); it costs about a third more
+        per step.
+    tail_float32_after : float, optional
+        Round the rail weights of lags from this time on (s) to float32 values,
+        as the FMU built with ``precision="mixed"`` stores them
+        (:func:`round_tail`); None keeps every weight exact.
     """
 
     def __init__(
@@ -272,6 +297,7 @@ class Stepper:
         start: float = 0.0,
         initial: str = "rest",
         sleeper: bool = False,
+        tail_float32_after: float | None = None,
     ) -> None:
         if coupling not in COUPLINGS:
             raise ValueError(f"coupling must be one of {', '.join(COUPLINGS)}, got {coupling!r}")
@@ -303,6 +329,9 @@ class Stepper:
         self.start = float(start)
         self._start_index = round(k)
         self._rail_w = convolution_weights(green.rail, s.dt)
+        if tail_float32_after is not None:
+            self._rail_w = round_tail(self._rail_w, s.dt, tail_float32_after)
+        self.tail_float32_after = tail_float32_after
         # Without the sleeper output its weights are never read: skip the 32 MB.
         self._sleeper_w = (
             convolution_weights(green.sleeper, s.dt)

@@ -91,6 +91,31 @@ static double history(const double *restrict w, const double *restrict window, s
     return acc[0];
 }
 
+/* The float32 tail of a rail row: sum_j tail[j] window[j], the products in double. */
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
+__attribute__((target_clones("avx2", "default")))
+#endif
+static double history_tail(const float *restrict tail, const double *restrict window,
+                           size_t count) {
+    double acc[WR_LANES] = {0.0};
+    size_t j = 0;
+    for (; j + WR_LANES <= count; j += WR_LANES)
+        for (size_t k = 0; k < WR_LANES; k++) acc[k] += (double)tail[j + k] * window[j + k];
+    for (; j < count; j++) acc[0] += (double)tail[j] * window[j];
+    for (size_t width = WR_LANES / 2; width > 0; width /= 2)
+        for (size_t k = 0; k < width; k++) acc[k] += acc[k + width];
+    return acc[0];
+}
+
+/* The known part of eq. (40) for a rail row, from the double head and float32 tail. */
+static double rail_history(const WRModel *m, int64_t row, const double *window) {
+    const double *w_row = m->rail_w + row * (int64_t)m->n_lags;
+    if (!m->rail_tail) return history(w_row, window, m->n_lags);
+    const size_t split = m->split, count = m->n_lags - split;
+    return history(w_row, window, split) +
+           history_tail(m->rail_tail + row * (int64_t)count, window + split - 1, count);
+}
+
 static int64_t wrap(int64_t a, int64_t n) { return ((a % n) + n) % n; }
 
 /* _advance() for one step of dt with the inputs at the new time: roughness zr (m),
@@ -105,7 +130,7 @@ static void advance(WRModel *m, double zr, double p0, double zw) {
     int64_t row = (s->row0 + n) % (int64_t)m->n_rows;
     int64_t head = s->head;
     const double *w_row = m->rail_w + row * n_lags;
-    double b = history(w_row, m->buf + head, (size_t)n_lags); /* buf[head + m - 1] = P_{n-m} */
+    double b = rail_history(m, row, m->buf + head); /* buf[head + m - 1] = P_{n-m} */
     double a = w_row[0];
     double p_prev = s->p;
     double z_free, compliance;
@@ -327,6 +352,27 @@ static int load_green(WRModel *m, const char *resource_dir) {
         }
         wr_convolution_weights(green, weights[k], m->n_rows, m->n_lags, m->dt);
     }
+    if (WR_TAIL_FLOAT32_AFTER >= 0.0) {
+        /* The far tail as float32: the doubles rail_w holds there are rounded to the same
+         * values, so the preload and every sum see one set of weights (Stepper's
+         * tail_float32_after). */
+        double k = floor(WR_TAIL_FLOAT32_AFTER / m->dt + 0.5);
+        m->split = k < 1.0 ? 1 : (k > m->n_lags ? m->n_lags : (size_t)k);
+        size_t tail = m->n_lags - m->split;
+        m->rail_tail = tail ? malloc((size_t)m->n_rows * tail * sizeof(float)) : NULL;
+        if (tail && !m->rail_tail) {
+            LOG_ERROR(m, "out of memory for the float32 tail of the weights");
+            goto done;
+        }
+        for (size_t i = 0; i < m->n_rows; i++) {
+            double *w = m->rail_w + i * m->n_lags;
+            for (size_t j = m->split; j < m->n_lags; j++) {
+                float f = (float)w[j];
+                w[j] = (double)f;
+                if (tail) m->rail_tail[i * tail + (j - m->split)] = f;
+            }
+        }
+    }
     ok = 1;
 done:
     if (f) fclose(f);
@@ -490,6 +536,7 @@ void wr_free(WRModel *m) {
     if (!m) return;
     free(m->rail_w);
     free(m->sleeper_w);
+    free(m->rail_tail);
     free(m->buf);
     free(m->profile_file);
     free(m->resource_dir);

@@ -91,6 +91,8 @@ typedef struct {
     double speed, dt, spacing;
     char hash[WR_HASH_LEN + 1];
     double *rail_w, *sleeper_w;   /* convolution weights, n_rows x n_lags, m/N */
+    size_t split;                 /* rail lags below split are read as doubles, */
+    float *rail_tail;             /* the rest from this float32 copy (or NULL) */
     double *buf;                  /* 2 n_lags force history, N */
     /* the optional profile, x (m) increasing, z_r (m) */
     char *profile_file;

@@ -1,0 +1,82 @@
+"""The mixed-precision FMU (float32 far tail of the weights) against the Python stepper."""
+
+import shutil
+
+import numpy as np
+import pytest
+
+fmpy = pytest.importorskip("fmpy")
+from fmpy import extract, read_model_description  # noqa: E402
+from fmpy.fmi2 import FMU2Slave  # noqa: E402
+
+from wheelrail_ros import parameters  # noqa: E402
+from wheelrail_ros.excitation import Indentation  # noqa: E402
+from wheelrail_ros.fmu_build import MIXED_TAIL_AFTER_S, build_fmu  # noqa: E402
+from wheelrail_ros.green_matrix import GreenMatrixSettings, compute_green_matrix  # noqa: E402
+from wheelrail_ros.stepper import Stepper, convolution_weights, round_tail  # noqa: E402
+
+# memory 0.05 s: half the lags lie beyond the 10 ms split
+CHEAP = GreenMatrixSettings(speed=24, dt=1e-4, memory=0.05, fmax_hz=2000, df_hz=4, nodes=10)
+MODEL = parameters.preset("uic60")
+FLAT = Indentation(depth=0.35e-3, length=0.06, centre=0.3 + 0.6)
+
+if shutil.which("cc") is None and shutil.which("gcc") is None:  # pragma: no cover
+    pytest.skip("no C compiler", allow_module_level=True)
+
+
+@pytest.fixture(scope="module")
+def green():
+    return compute_green_matrix(MODEL.track, CHEAP)
+
+
+def _run_fmu(path, tmp_path, n):
+    md = read_model_description(str(path))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    fmu = FMU2Slave(
+        guid=md.guid,
+        unzipDirectory=extract(path, unzipdir=tmp_path / "u"),
+        modelIdentifier=md.coSimulation.modelIdentifier,
+        instanceName="mixed",
+    )
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    zr = FLAT((1 + np.arange(n)) * CHEAP.speed * CHEAP.dt)
+    forces = []
+    for k in range(n):
+        fmu.setReal([vr["irregularity"]], [zr[k]])
+        fmu.doStep(k * CHEAP.dt, CHEAP.dt)
+        forces.append(fmu.getReal([vr["contact_force"]])[0])
+    fmu.terminate()
+    fmu.freeInstance()
+    return np.array(forces), zr
+
+
+def test_mixed_fmu_equals_the_python_stepper_with_the_same_weights(green, tmp_path):
+    path = build_fmu(green, tmp_path / "mixed.fmu", precision="mixed")
+    forces, zr = _run_fmu(path, tmp_path, 600)
+    mixed = Stepper(green, MODEL.wheel, MODEL.contact, tail_float32_after=MIXED_TAIL_AFTER_S)
+    expected = mixed.advance(roughness=zr)["force"]
+    np.testing.assert_allclose(forces, expected, rtol=1e-12, atol=1e-12 * expected.max())
+    assert expected.max() > 1.2e5  # the flat's impact is in the run
+    # ... and stays within a controlled distance of the exact weights (measured 1.6e-8).
+    exact = Stepper(green, MODEL.wheel, MODEL.contact).advance(roughness=zr)["force"]
+    difference = np.max(np.abs(forces - exact)) / exact.max()
+    assert 0.0 < difference < 1e-7
+
+
+def test_round_tail_rounds_only_the_far_lags(green):
+    w = convolution_weights(green.rail, CHEAP.dt)
+    r = round_tail(w, CHEAP.dt, MIXED_TAIL_AFTER_S)
+    split = round(MIXED_TAIL_AFTER_S / CHEAP.dt)
+    np.testing.assert_array_equal(r[:, :split], w[:, :split])
+    np.testing.assert_array_equal(r[:, split:], w[:, split:].astype(np.float32))
+    assert np.any(r[:, split:] != w[:, split:])
+    with pytest.raises(ValueError, match="tail_float32_after"):
+        round_tail(w, CHEAP.dt, float("nan"))
+
+
+def test_build_refuses_an_unknown_precision(green, tmp_path):
+    with pytest.raises(ValueError, match="precision must be one of float64, mixed"):
+        build_fmu(green, tmp_path / "x.fmu", precision="half")
