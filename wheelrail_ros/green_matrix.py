@@ -396,8 +396,8 @@ def compute_green_matrix(
             g[lo : lo + 256] = (2.0 / np.pi) * (wf.real @ values + wm.real @ curv)
         return g.reshape((lag_index.size,) + alpha.shape[1:])
 
-    lx = _lagrange(rows * step, nodes)  # (n_g, n): response position in bay 0
-    lxi = _lagrange(rows * step, nodes)  # load offset in its bay
+    # Response positions in bay 0 and load offsets in their bays share the row grid.
+    lx = lxi = _lagrange(rows * step, nodes)  # (n_g, n)
     rail = np.zeros((n_g, n_t))
     xa, xb = np.meshgrid(nodes, nodes, indexing="ij")
     for p in range(n_pairs):
