@@ -35,26 +35,39 @@
 #include "model.h"
 
 #define WR_MAGIC "WRGM"
-#define WR_VERSION 2u
+#define WR_VERSION 2u         /* one wheel: the rail and the sleeper matrix */
+#define WR_VERSION_WHEELS 3u  /* N wheels: the matrices of VehicleGreen and their pair tables */
 #define WR_HASH_LEN 64        /* fixed-length ASCII field of the resource header */
-#define WR_CRC_OFFSET 104     /* 4 + 3*4 + 3*8 + 64 bytes, then the CRC-32 and 4 zero bytes */
+#define WR_CRC_OFFSET 104     /* 4 + 3*4 + 3*8 + 64 bytes, then the CRC-32 and 4 bytes */
 #define WR_HEADER_SIZE 112
 #define WR_MAX_ITERATIONS 60
 
+/* The number of wheels is fixed when the FMU is built (config.h); wheel i's variables
+ * are the single wheel's value references + WR_WHEEL_STRIDE i (below 1000: FMI 3 time). */
+#ifndef WR_N_WHEELS
+#define WR_N_WHEELS 1
+#endif
+#define NW WR_N_WHEELS
+#define WR_WHEEL_STRIDE 100u
+#if NW < 1 || NW > 9
+#error "WR_N_WHEELS must be 1 to 9"
+#endif
+
 /* Value references: the modelDescription templates use the same numbers. */
 enum {
-    /* Real inputs */
+    /* Real inputs (per wheel) */
     VR_IRREGULARITY = 0,
     VR_STATIC_LOAD = 1,
     VR_WHEEL_DISPLACEMENT = 2,
-    /* Real outputs */
+    /* Real outputs (per wheel, except the sleeper: one wheel only) */
     VR_CONTACT_FORCE = 10,
     VR_WHEEL_DISPLACEMENT_OUT = 11,
     VR_RAIL_DISPLACEMENT = 12,
     VR_SLEEPER_DISPLACEMENT = 13,
     VR_POSITION = 14,
     VR_WHEEL_VELOCITY = 15,
-    /* Real parameters */
+    VR_OFFSET = 16, /* constant, N > 1 only */
+    /* Real parameters (per wheel, except the start position of the leading wheel) */
     VR_WHEEL_MASS = 20,
     VR_HERTZ_CONSTANT = 21,
     VR_LINEAR_STIFFNESS = 22,
@@ -69,8 +82,8 @@ enum {
     VR_INITIAL_STATE = 42,
     VR_N_POSITIONS = 43,
     VR_N_LAGS = 44,
-    /* Boolean: the output, and the enumerations again as Booleans (every importer can
-     * set a Boolean; OSP libcosim ignores FMI 2 Enumeration variables) */
+    /* Boolean: the output (per wheel), and the enumerations again as Booleans (every
+     * importer can set a Boolean; OSP libcosim ignores FMI 2 Enumeration variables) */
     VR_CONTACT_LOSS = 50,
     VR_WHEEL_INSIDE = 51,   /* coupling == 0 */
     VR_PRELOADED = 52,      /* initial_state == 1 */
@@ -82,23 +95,47 @@ enum {
 
 enum { WR_N_INPUTS = 3 };
 
+/* Whether `kind` (a single-wheel value reference) exists once per wheel. */
+static int per_wheel(uint32_t kind) {
+    switch (kind) {
+    case VR_IRREGULARITY: case VR_STATIC_LOAD: case VR_WHEEL_DISPLACEMENT:
+    case VR_CONTACT_FORCE: case VR_WHEEL_DISPLACEMENT_OUT: case VR_RAIL_DISPLACEMENT:
+    case VR_POSITION: case VR_WHEEL_VELOCITY: case VR_WHEEL_MASS: case VR_HERTZ_CONSTANT:
+    case VR_LINEAR_STIFFNESS: case VR_CONTACT_LOSS:
+        return 1;
+    case VR_OFFSET: return NW > 1;
+    default: return 0;
+    }
+}
+
+/* Split a value reference into (wheel, kind); 0 if it names no variable of this FMU. */
+static int decode(uint32_t vr, uint32_t *wheel, uint32_t *kind) {
+    *wheel = vr / WR_WHEEL_STRIDE;
+    *kind = vr % WR_WHEEL_STRIDE;
+    if (*wheel >= NW) return 0;
+    if (*kind == VR_SLEEPER_DISPLACEMENT) return NW == 1;
+    if (*kind == VR_OFFSET) return NW > 1;
+    return *wheel == 0 || per_wheel(*kind);
+}
+
 /* Everything that changes while stepping, without pointers: a snapshot is this
- * struct plus a copy of the force history. */
+ * struct plus a copy of the force histories. Arrays are per wheel. */
 typedef struct {
     Mode mode;
     double start_time;      /* s, of setupExperiment; time = start_time + step dt */
     int64_t step;           /* steps taken since t = 0 */
-    int64_t head;           /* newest force is buf[head] (and buf[head + n_lags]) */
+    int64_t head;           /* newest force of wheel i is buf_i[head] (and buf_i[head + n_lags]) */
     int64_t row0;           /* matrix row of the start position */
-    double z, v, p, p0, w;  /* wheel displacement, velocity, force, static load, rail */
-    int contact_loss;       /* P = 0 at a sub-step of the last communication step */
+    /* wheel displacement, velocity, force, static load, rail */
+    double z[NW], v[NW], p[NW], p0[NW], w[NW];
+    int contact_loss[NW];   /* P = 0 at a sub-step of the last communication step */
     /* parameters */
-    double mass, hertz, k_lin_param, start;
+    double mass[NW], hertz[NW], k_lin_param[NW], start;
     int coupling, law, initial;
     /* derived at initialization (Stepper._params) */
-    double k_lin, p_ref, d_ref;
+    double k_lin[NW], p_ref[NW], d_ref[NW];
     /* inputs and their first time derivatives (valid for the next doStep) */
-    double u[WR_N_INPUTS], du[WR_N_INPUTS];
+    double u[NW][WR_N_INPUTS], du[NW][WR_N_INPUTS];
 } WRState;
 
 typedef struct Weights Weights;
@@ -109,10 +146,14 @@ struct Model {
     double speed, dt, spacing;
     char hash[WR_HASH_LEN + 1];
     Weights *wt;                  /* the shared weights these pointers are into */
-    const double *rail_w, *sleeper_w; /* convolution weights, n_rows x n_lags, m/N */
+    const double *rail_w;         /* n_mat convolution weight matrices, n_rows x n_lags, m/N */
+    const double *sleeper_w;      /* one wheel: the sleeper's, else NULL */
     size_t split;                 /* rail lags below split are read as doubles, */
-    const float *rail_tail;       /* the rest from this float32 copy (or NULL) */
-    double *buf;                  /* 2 n_lags force history, N */
+    const float *rail_tail;       /* the rest from this float32 copy (or NULL; one wheel) */
+    double offset[NW];            /* a_i, m behind the leading wheel */
+    int64_t pair_index[NW][NW];   /* matrix of (receiver i, source j); -1: dropped */
+    int64_t pair_shift[NW][NW];   /* its row shift */
+    double *buf;                  /* NW x 2 n_lags force histories, N */
     /* the optional profile, x (m) increasing, z_r (m) */
     char *profile_file;
     char *resource_dir;
@@ -121,9 +162,20 @@ struct Model {
     const LogSink *sink; /* the instance's (cosimulation.h) */
     int stale;           /* before stepping: the initial state must be built again */
     int diverged;        /* a doStep found a runaway state: only reset helps */
-    double zr_last;      /* the irregularity of the last sub-step, m */
+    double zr_last[NW];  /* the irregularity of the last sub-step, m */
     WRState s;
 };
+
+/* The contact law of one wheel (Stepper._params). */
+typedef struct {
+    int linear;
+    double hertz, k_lin, p_ref, d_ref;
+} Law;
+
+static Law law_of(const WRState *s, int i) {
+    Law l = {s->law == 1, s->hertz[i], s->k_lin[i], s->p_ref[i], s->d_ref[i]};
+    return l;
+}
 
 
 
@@ -146,10 +198,10 @@ static void convolution_weights(const double *green, double *weights, size_t n_r
  * P = law(free - compliance P). Hertz: delta + c C_H delta^1.5 = free is convex and
  * increasing in delta, so Newton from delta = free decreases monotonically to the root;
  * bisection if it ever fails to. P = 0 exactly on loss of contact. */
-static double solve_contact(double free, double compliance, const WRState *s, int *iterations) {
-    if (s->law == 1) { /* linearised about (P_ref, delta_ref), no tension */
-        double k = s->k_lin;
-        double p = (s->p_ref + k * (free - s->d_ref)) / (1.0 + k * compliance);
+static double solve_contact(double free, double compliance, const Law *law, int *iterations) {
+    if (law->linear) { /* linearised about (P_ref, delta_ref), no tension */
+        double k = law->k_lin;
+        double p = (law->p_ref + k * (free - law->d_ref)) / (1.0 + k * compliance);
         *iterations = 1;
         return p > 0.0 ? p : 0.0;
     }
@@ -157,7 +209,7 @@ static double solve_contact(double free, double compliance, const WRState *s, in
         *iterations = 0;
         return 0.0;
     }
-    double ch = s->hertz;
+    double ch = law->hertz;
     double cc = compliance * ch;
     double lo = 0.0, hi = free, delta = free;
     int it = 0;
@@ -181,6 +233,154 @@ static double solve_contact(double free, double compliance, const WRState *s, in
     }
     *iterations = it;
     return ch * delta * sqrt(delta);
+}
+
+/* ---------------------------------------- the coupled solve (coupled_contact.py) */
+
+/* _law(): contact force and its slope at the contact deflection delta. */
+static double law_force(double delta, const Law *law, double *slope) {
+    if (law->linear) {
+        double p = law->p_ref + law->k_lin * (delta - law->d_ref);
+        if (p > 0.0) {
+            *slope = law->k_lin;
+            return p;
+        }
+        *slope = 0.0;
+        return 0.0;
+    }
+    if (delta <= 0.0) {
+        *slope = 0.0;
+        return 0.0;
+    }
+    double root = sqrt(delta);
+    double ch = law->hertz;
+    *slope = 1.5 * ch * root;
+    return ch * delta * root;
+}
+
+static double max2(double a, double b) { return a > b ? a : (b > a ? b : a); }
+
+/* _residual(): R = delta + C h(delta) - f into res (forces into p); returns max |R|. */
+static double residual(int n, const double *delta, const double *f, double comp[][NW],
+                       const Law *laws, double *p, double *res) {
+    double slope;
+    for (int j = 0; j < n; j++) p[j] = law_force(delta[j], &laws[j], &slope);
+    double worst = 0.0;
+    for (int i = 0; i < n; i++) {
+        double s = delta[i] - f[i];
+        for (int j = 0; j < n; j++) s += comp[i][j] * p[j];
+        res[i] = s;
+        worst = max2(worst, fabs(s));
+    }
+    return worst;
+}
+
+/* _lin_solve(): jac x = rhs in place (x into rhs), Gaussian elimination with pivoting. */
+static int lin_solve(int n, double jac[][NW], double *rhs) {
+    for (int c = 0; c < n; c++) {
+        int piv = c;
+        for (int r = c + 1; r < n; r++)
+            if (fabs(jac[r][c]) > fabs(jac[piv][c])) piv = r;
+        if (jac[piv][c] == 0.0 || !isfinite(jac[piv][c])) return 0;
+        if (piv != c) {
+            for (int k = 0; k < n; k++) {
+                double t = jac[c][k];
+                jac[c][k] = jac[piv][k];
+                jac[piv][k] = t;
+            }
+            double t = rhs[c];
+            rhs[c] = rhs[piv];
+            rhs[piv] = t;
+        }
+        for (int r = c + 1; r < n; r++) {
+            double mult = jac[r][c] / jac[c][c];
+            for (int k = c; k < n; k++) jac[r][k] -= mult * jac[c][k];
+            rhs[r] -= mult * rhs[c];
+        }
+    }
+    for (int c = n - 1; c >= 0; c--) {
+        double s = rhs[c];
+        for (int k = c + 1; k < n; k++) s -= jac[c][k] * rhs[k];
+        rhs[c] = s / jac[c][c];
+    }
+    return 1;
+}
+
+/* _solve_coupled(): P_i = law_i(f_i - sum_j comp_ij P_j) into p. Each wheel alone first
+ * (the scalar solve); with coupling, Newton on the contact deflections with an active
+ * set, backtracking, and nonlinear Gauss-Seidel sweeps as the safeguard. */
+static void solve_coupled(int n, const double *f, double comp[][NW], const Law *laws, double *p,
+                          int *iters) {
+    double delta[NW], res[NW], trial[NW], step[NW], jac[NW][NW], slope;
+    int coupled = 0;
+    for (int i = 0; i < n; i++) {
+        p[i] = solve_contact(f[i], comp[i][i], &laws[i], &iters[i]);
+        for (int j = 0; j < n; j++)
+            if (j != i && comp[i][j] != 0.0) coupled = 1;
+    }
+    if (!coupled) return; /* each wheel is exactly a single wheel */
+    for (int i = 0; i < n; i++) {
+        double s = f[i];
+        for (int j = 0; j < n; j++) s -= comp[i][j] * p[j];
+        delta[i] = s;
+    }
+    double scale = 0.0;
+    for (int i = 0; i < n; i++) scale = max2(scale, max2(fabs(f[i]), fabs(delta[i])));
+    double tol = 1e-14 * scale;
+    double norm = residual(n, delta, f, comp, laws, p, res);
+    int extra = 0;
+    while (norm > tol && extra < WR_MAX_ITERATIONS) {
+        extra++;
+        for (int i = 0; i < n; i++) {
+            for (int j = 0; j < n; j++) {
+                law_force(delta[j], &laws[j], &slope);
+                jac[i][j] = comp[i][j] * slope;
+            }
+            jac[i][i] += 1.0;
+            step[i] = -res[i];
+        }
+        int accepted = 0;
+        double next = norm;
+        if (lin_solve(n, jac, step)) {
+            double t = 1.0;
+            for (int k = 0; k < 40; k++) {
+                for (int i = 0; i < n; i++) trial[i] = delta[i] + t * step[i];
+                next = residual(n, trial, f, comp, laws, p, res);
+                if (next < norm) {
+                    accepted = 1;
+                    break;
+                }
+                t *= 0.5;
+            }
+        }
+        if (accepted) {
+            double moved = 0.0;
+            for (int i = 0; i < n; i++) {
+                moved = max2(moved, fabs(trial[i] - delta[i]));
+                delta[i] = trial[i];
+            }
+            norm = next;
+            if (moved <= 4e-16 * scale) break;
+            continue;
+        }
+        /* safeguard: one nonlinear Gauss-Seidel sweep of exact scalar solves */
+        for (int i = 0; i < n; i++) {
+            double s = f[i];
+            for (int j = 0; j < n; j++)
+                if (j != i) s -= comp[i][j] * law_force(delta[j], &laws[j], &slope);
+            int it;
+            double pi = solve_contact(s, comp[i][i], &laws[i], &it);
+            delta[i] = s - comp[i][i] * pi;
+        }
+        next = residual(n, delta, f, comp, laws, p, res);
+        if (!(next < norm)) {
+            norm = next;
+            break; /* at round-off: nothing decreases any more */
+        }
+        norm = next;
+    }
+    residual(n, delta, f, comp, laws, p, res);
+    for (int i = 0; i < n; i++) iters[i] += extra;
 }
 
 /* _history(): sum_{m >= 1} w[m] window[m - 1], the known part of eq. (40). Each sub-step
@@ -221,62 +421,96 @@ static double history_tail(const float *restrict tail, const double *restrict wi
     return acc[0];
 }
 
-/* The known part of eq. (40) for a rail row, from the double head and float32 tail. */
-static double rail_history(const Model *m, int64_t row, const double *window) {
-    const double *w_row = m->rail_w + row * (int64_t)m->n_lags;
-    if (!m->rail_tail) return history(w_row, window, m->n_lags);
+/* Row r of weight matrix q. */
+static const double *weight_row(const Model *m, int64_t q, int64_t r) {
+    return m->rail_w + (q * (int64_t)m->n_rows + r) * (int64_t)m->n_lags;
+}
+
+/* The known part of eq. (40) for row r of matrix q, from the double head and (one wheel,
+ * precision mixed) the float32 tail. */
+static double rail_history(const Model *m, int64_t q, int64_t r, const double *window) {
+    const double *w_row = weight_row(m, q, r);
+    if (!m->rail_tail || q != 0) return history(w_row, window, m->n_lags);
     const size_t split = m->split, count = m->n_lags - split;
     return history(w_row, window, split) +
-           history_tail(m->rail_tail + row * (int64_t)count, window + split - 1, count);
+           history_tail(m->rail_tail + r * (int64_t)count, window + split - 1, count);
 }
 
 static int64_t wrap(int64_t a, int64_t n) { return ((a % n) + n) % n; }
 
-/* _advance() for one step of dt with the inputs at the new time: roughness zr (m),
- * static load p0 (N, coupling wheel), wheel displacement zw (m, coupling displacement). */
-static void advance(Model *m, double zr, double p0, double zw) {
+/* _advance_vehicle() (one wheel: _advance) for one step of dt with the inputs of each
+ * wheel at the new time: roughness zr (m), static load p0 (N, coupling wheel), wheel
+ * displacement zw (m, coupling displacement). (1) one weight row per receiver/source
+ * pair, (2) the known history sums, (3) the wheels and the coupled contact laws, (4) the
+ * new state and the ring buffers (one per wheel, sharing the head). */
+static void advance(Model *m, const double *zr, const double *p0, const double *zw) {
     WRState *s = &m->s;
-    const int64_t n_lags = m->n_lags;
-    const double dt = m->dt, mass = s->mass;
+    const int64_t n_lags = m->n_lags, n_rows = m->n_rows;
+    const double dt = m->dt;
     const int displacement = s->coupling == 1;
-    const double cw = dt * dt / (6.0 * mass);
     int64_t n = s->step + 1;
-    int64_t row = (s->row0 + n) % (int64_t)m->n_rows;
+    int64_t row0 = s->row0 + n;
     int64_t head = s->head;
-    const double *w_row = m->rail_w + row * n_lags;
-    double b = rail_history(m, row, m->buf + head); /* buf[head + m - 1] = P_{n-m} */
-    double a = w_row[0];
-    double p_prev = s->p;
-    double z_free, compliance;
-    if (displacement) {
-        z_free = zw;
-        compliance = a;
-    } else {
-        z_free = s->z + s->v * dt + 0.5 * dt * dt / mass * ((p0 + 2.0 * s->p0) - 2.0 * p_prev) / 3.0;
-        compliance = a + cw;
+    double b[NW], amat[NW][NW], comp[NW][NW], zfree[NW], cw[NW], f[NW], p[NW];
+    int iters[NW];
+    Law laws[NW];
+    for (int i = 0; i < NW; i++) {
+        double total = 0.0;
+        for (int j = 0; j < NW; j++) {
+            int64_t q = m->pair_index[i][j];
+            if (q < 0) {
+                amat[i][j] = 0.0;
+                continue;
+            }
+            int64_t r = wrap(row0 + m->pair_shift[i][j], n_rows);
+            /* buf_j[head + m - 1] = P_j,n-m */
+            total += rail_history(m, q, r, m->buf + 2 * n_lags * j + head);
+            amat[i][j] = weight_row(m, q, r)[0];
+        }
+        b[i] = total;
     }
-    int iterations;
-    double p = solve_contact(z_free - b - zr, compliance, s, &iterations);
-    double w = a * p + b;
-    double z, v;
-    if (displacement) {
-        z = z_free;
-        v = n == 1 ? 0.0 : (z - s->z) / dt;
-    } else {
-        z = z_free - cw * p;
-        v = s->v + dt / mass * (0.5 * (p0 + s->p0) - 0.5 * (p + p_prev));
+    for (int i = 0; i < NW; i++) {
+        double mass = s->mass[i];
+        if (displacement) {
+            zfree[i] = zw[i];
+            cw[i] = 0.0;
+        } else {
+            zfree[i] = s->z[i] + s->v[i] * dt +
+                       0.5 * dt * dt / mass * ((p0[i] + 2.0 * s->p0[i]) - 2.0 * s->p[i]) / 3.0;
+            cw[i] = dt * dt / (6.0 * mass);
+        }
+        f[i] = zfree[i] - b[i] - zr[i];
+        for (int j = 0; j < NW; j++) comp[i][j] = amat[i][j];
+        comp[i][i] = amat[i][i] + cw[i];
+        laws[i] = law_of(s, i);
     }
+    solve_coupled(NW, f, comp, laws, p, iters);
     head = (head - 1 + n_lags) % n_lags;
-    m->buf[head] = p;
-    m->buf[head + n_lags] = p;
+    for (int i = 0; i < NW; i++) {
+        double w = amat[i][i] * p[i] + b[i]; /* the single-wheel stepper's expression */
+        for (int j = 0; j < NW; j++)
+            if (j != i) w += amat[i][j] * p[j];
+        double z, v;
+        if (displacement) {
+            z = zfree[i];
+            v = n == 1 ? 0.0 : (z - s->z[i]) / dt;
+        } else {
+            double mass = s->mass[i];
+            z = zfree[i] - cw[i] * p[i];
+            v = s->v[i] + dt / mass * (0.5 * (p0[i] + s->p0[i]) - 0.5 * (p[i] + s->p[i]));
+        }
+        double *buf = m->buf + 2 * n_lags * i;
+        buf[head] = p[i];
+        buf[head + n_lags] = p[i];
+        s->z[i] = z;
+        s->v[i] = v;
+        s->p[i] = p[i];
+        s->p0[i] = p0[i];
+        s->w[i] = w;
+        if (p[i] == 0.0) s->contact_loss[i] = 1;
+    }
     s->head = head;
     s->step = n;
-    s->z = z;
-    s->v = v;
-    s->p = p;
-    s->p0 = p0;
-    s->w = w;
-    if (p == 0.0) s->contact_loss = 1;
 }
 
 static double row_sum(const double *w, size_t n) {
@@ -285,51 +519,62 @@ static double row_sum(const double *w, size_t n) {
     return total;
 }
 
-/* Contact deflection of the contact law under `load` (Stepper.hertz_deflection). */
-static double deflection(const WRState *s, double load) {
-    if (s->law == 1) return s->d_ref + (load - s->p_ref) / s->k_lin;
-    return pow((load > 0.0 ? load : 0.0) / s->hertz, 2.0 / 3.0);
+/* Contact deflection of wheel i's contact law under `load` (Stepper.hertz_deflection). */
+static double deflection(const WRState *s, int i, double load) {
+    if (s->law == 1) return s->d_ref[i] + (load - s->p_ref[i]) / s->k_lin[i];
+    return pow((load > 0.0 ? load : 0.0) / s->hertz[i], 2.0 / 3.0);
 }
 
-/* Stepper.reset(): t = 0 at rest (geometric contact, P = 0), or preloaded (a force history
- * of P0 over the whole memory and the matching static deflections). */
-static void reset_state(Model *m, double roughness) {
+/* VehicleStepper.reset() (one wheel: Stepper.reset()): t = 0 at rest (geometric contact,
+ * P = 0), or preloaded (every wheel's force history is its P0 over the whole memory, with
+ * the static deflections of all wheels together). roughness: z_r under each wheel. */
+static void reset_state(Model *m, const double *roughness) {
     WRState *s = &m->s;
     const size_t n_lags = m->n_lags;
-    double p0 = s->u[1];
-    memset(m->buf, 0, 2 * n_lags * sizeof(double));
+    memset(m->buf, 0, NW * 2 * n_lags * sizeof(double));
     s->step = 0;
     s->head = 0;
-    s->z = s->v = s->p = s->w = 0.0;
-    s->p0 = p0;
-    s->contact_loss = 0;
-    if (s->initial == 1) {
-        for (size_t i = 0; i < 2 * n_lags; i++) m->buf[i] = p0;
-        int64_t row = s->row0;
-        double w0 = p0 * row_sum(m->rail_w + row * n_lags, n_lags);
-        /* wheel velocity: it follows the static deflection line along the bay */
-        double ahead = p0 * row_sum(m->rail_w + ((row + 1) % m->n_rows) * n_lags, n_lags);
-        s->w = w0;
-        s->p = p0;
-        s->z = w0 + deflection(s, p0) + roughness;
-        s->v = (ahead - w0) / m->dt;
+    for (int i = 0; i < NW; i++) {
+        s->z[i] = s->v[i] = s->p[i] = s->w[i] = 0.0;
+        s->p0[i] = s->u[i][1];
     }
-    s->contact_loss = s->p == 0.0;
+    if (s->initial == 1) {
+        for (int i = 0; i < NW; i++)
+            for (size_t k = 0; k < 2 * n_lags; k++) m->buf[2 * n_lags * i + k] = s->p0[i];
+        for (int i = 0; i < NW; i++) {
+            double w0 = 0.0, ahead = 0.0;
+            for (int j = 0; j < NW; j++) {
+                int64_t q = m->pair_index[i][j];
+                if (q < 0) continue;
+                int64_t r = s->row0 + m->pair_shift[i][j];
+                w0 += s->p0[j] * row_sum(weight_row(m, q, wrap(r, m->n_rows)), n_lags);
+                ahead += s->p0[j] * row_sum(weight_row(m, q, wrap(r + 1, m->n_rows)), n_lags);
+            }
+            s->w[i] = w0;
+            s->p[i] = s->p0[i];
+            s->z[i] = w0 + deflection(s, i, s->p0[i]) + roughness[i];
+            /* the wheel follows the static deflection line along the bay */
+            s->v[i] = (ahead - w0) / m->dt;
+        }
+    }
+    for (int i = 0; i < NW; i++) s->contact_loss[i] = s->p[i] == 0.0;
 }
 
-/* Sleeper displacement at the current step, computed on demand (it feeds nothing back):
- * the sleeper row's weights against the force history, as Stepper(sleeper=True). */
+/* Sleeper displacement at the current step (one wheel), computed on demand (it feeds
+ * nothing back): the sleeper row's weights against the force history, as
+ * Stepper(sleeper=True). */
 static double sleeper_displacement(const Model *m) {
     const WRState *s = &m->s;
     const size_t n_lags = m->n_lags;
+    if (!m->sleeper_w) return 0.0;
     if (s->step == 0) {
         if (s->initial != 1) return 0.0;
-        return s->p0 * row_sum(m->sleeper_w + s->row0 * n_lags, n_lags);
+        return s->p0[0] * row_sum(m->sleeper_w + s->row0 * n_lags, n_lags);
     }
     int64_t row = (s->row0 + s->step) % (int64_t)m->n_rows;
     const double *w_row = m->sleeper_w + row * n_lags;
     double bs = history(w_row, m->buf + s->head + 1, n_lags);
-    return w_row[0] * s->p + bs;
+    return w_row[0] * s->p[0] + bs;
 }
 
 /* ============================================================== the resource file */
@@ -395,12 +640,14 @@ struct Weights {
     struct Weights *next;
     int refs;
     unsigned long long dev, ino, mtime, size; /* the file's identity; 0: not shared */
-    uint32_t n_rows, n_lags;
+    uint32_t n_rows, n_lags, n_mat;
     double speed, dt, spacing;
     char hash[WR_HASH_LEN + 1];
-    double *rail_w, *sleeper_w;
+    double *rail_w, *sleeper_w; /* n_mat rail weight matrices; one wheel: the sleeper's */
     size_t split;
     float *rail_tail;
+    double offset[NW];
+    int64_t pair_index[NW][NW], pair_shift[NW][NW];
 };
 
 #if WR_POSIX
@@ -416,7 +663,7 @@ static Weights *weights_list = NULL;
 static void free_weights(Weights *wt) {
     if (!wt) return;
     size_t count = (size_t)wt->n_rows * wt->n_lags;
-    protect_matrix(wt->rail_w, count, 0);
+    protect_matrix(wt->rail_w, count * (wt->n_mat ? wt->n_mat : 1), 0);
     protect_matrix(wt->sleeper_w, count, 0);
     free(wt->rail_w);
     free(wt->sleeper_w);
@@ -438,11 +685,20 @@ static void release_weights(Weights *wt) {
     if (last) free_weights(wt);
 }
 
+static int64_t read_i64(const unsigned char *b) {
+    uint64_t v = 0;
+    for (int k = 7; k >= 0; k--) v = v << 8 | b[k];
+    return (int64_t)v;
+}
+
 /* Read resources/green.bin (layout in docs/fmu.md), check it (header, parameter hash,
- * size, CRC-32 of header and data, finite entries) and make the weights. */
+ * size, CRC-32 of header and data, finite entries, pair tables) and make the weights.
+ * Version 2: one wheel, the rail and the sleeper matrix. Version 3: N wheels, the pair
+ * tables and the distinct rail matrices of VehicleGreen (no sleeper). */
 static Weights *load_weights(const char *path, const LogSink *sink) {
     FILE *f = fopen(path, "rb");
     double *green = NULL;
+    unsigned char *tables = NULL;
     Weights *wt = calloc(1, sizeof *wt);
     int ok = 0;
     if (!wt) goto done;
@@ -461,9 +717,10 @@ static Weights *load_weights(const char *path, const LogSink *sink) {
         goto done;
     }
     uint32_t version = read_u32(header + 4);
-    if (version != WR_VERSION) {
+    const uint32_t expected_version = NW == 1 ? WR_VERSION : WR_VERSION_WHEELS;
+    if (version != expected_version) {
         LOG_ERROR(sink, "%s: resource format version %u, this FMU reads version %u", path,
-                  version, WR_VERSION);
+                  version, expected_version);
         goto done;
     }
     wt->n_rows = read_u32(header + 8);
@@ -487,30 +744,75 @@ static Weights *load_weights(const char *path, const LogSink *sink) {
         goto done;
     }
     size_t count = (size_t)wt->n_rows * wt->n_lags;
-    long expected = WR_HEADER_SIZE + (long)(2 * count * sizeof(double));
+    size_t table_bytes = 0;
+    if (NW == 1) {
+        wt->n_mat = 1; /* the rail matrix, then the sleeper matrix */
+    } else {
+        uint32_t n_wheels = read_u32(header + 108);
+        unsigned char head2[8];
+        if (n_wheels != NW || fread(head2, 1, 8, f) != 8) {
+            LOG_ERROR(sink, "%s: a resource for %u wheels, this FMU has %d", path, n_wheels, NW);
+            goto done;
+        }
+        crc = checksum32(crc, header + 108, 4);
+        crc = checksum32(crc, head2, 8);
+        wt->n_mat = read_u32(head2);
+        if (wt->n_mat < 1 || wt->n_mat > NW * NW) {
+            LOG_ERROR(sink, "%s: invalid number of matrices %u", path, wt->n_mat);
+            goto done;
+        }
+        table_bytes = 8 * (NW + 2 * NW * NW);
+        tables = malloc(table_bytes);
+        if (!tables || fread(tables, 1, table_bytes, f) != table_bytes) {
+            LOG_ERROR(sink, "%s: truncated pair tables", path);
+            goto done;
+        }
+        crc = checksum32(crc, tables, table_bytes);
+        for (int i = 0; i < NW; i++) {
+            memcpy(&wt->offset[i], tables + 8 * i, 8);
+            for (int j = 0; j < NW; j++) {
+                wt->pair_index[i][j] = read_i64(tables + 8 * (NW + NW * i + j));
+                wt->pair_shift[i][j] = read_i64(tables + 8 * (NW + NW * NW + NW * i + j));
+                if (wt->pair_index[i][j] < -1 || wt->pair_index[i][j] >= (int64_t)wt->n_mat) {
+                    LOG_ERROR(sink, "%s: pair table names matrix %lld of %u", path,
+                              (long long)wt->pair_index[i][j], wt->n_mat);
+                    goto done;
+                }
+            }
+            if (!isfinite(wt->offset[i]) || wt->offset[i] < 0.0) {
+                LOG_ERROR(sink, "%s: invalid wheel offset %g m", path, wt->offset[i]);
+                goto done;
+            }
+        }
+        table_bytes += 8;
+    }
+    /* one wheel: rail + sleeper; N wheels: n_mat rail matrices */
+    size_t n_blocks = NW == 1 ? 2 : wt->n_mat;
+    long expected = WR_HEADER_SIZE + (long)table_bytes + (long)(n_blocks * count * sizeof(double));
     if (fseek(f, 0, SEEK_END) != 0 || ftell(f) != expected) {
-        LOG_ERROR(sink, "%s: size does not match a %u x %u matrix pair (%ld bytes expected)", path,
-                  wt->n_rows, wt->n_lags, expected);
+        LOG_ERROR(sink, "%s: size does not match %zu matrices of %u x %u (%ld bytes expected)",
+                  path, n_blocks, wt->n_rows, wt->n_lags, expected);
         goto done;
     }
-    fseek(f, WR_HEADER_SIZE, SEEK_SET);
+    fseek(f, WR_HEADER_SIZE + (long)table_bytes, SEEK_SET);
     green = malloc(count * sizeof(double));
-    wt->rail_w = alloc_matrix(count);
-    wt->sleeper_w = alloc_matrix(count);
-    if (!green || !wt->rail_w || !wt->sleeper_w) {
-        LOG_ERROR(sink, "out of memory for a %u x %u Green matrix", wt->n_rows, wt->n_lags);
+    wt->rail_w = alloc_matrix(count * wt->n_mat);
+    if (NW == 1) wt->sleeper_w = alloc_matrix(count);
+    if (!green || !wt->rail_w || (NW == 1 && !wt->sleeper_w)) {
+        LOG_ERROR(sink, "out of memory for %zu Green matrices of %u x %u", n_blocks, wt->n_rows,
+                  wt->n_lags);
         goto done;
     }
-    double *weights[2] = {wt->rail_w, wt->sleeper_w};
     int finite = 1;
-    for (int k = 0; k < 2; k++) {
+    for (size_t k = 0; k < n_blocks; k++) {
+        double *weights = NW == 1 && k == 1 ? wt->sleeper_w : wt->rail_w + k * count;
         if (fread(green, sizeof(double), count, f) != count) {
             LOG_ERROR(sink, "%s: read error", path);
             goto done;
         }
         crc = checksum32(crc, green, count * sizeof(double));
         for (size_t i = 0; i < count; i++) finite &= isfinite(green[i]) != 0;
-        convolution_weights(green, weights[k], wt->n_rows, wt->n_lags, wt->dt);
+        convolution_weights(green, weights, wt->n_rows, wt->n_lags, wt->dt);
     }
     if (crc != stored_crc) {
         LOG_ERROR(sink, "%s: data checksum mismatch (CRC-32 %08x, the header says %08x): the "
@@ -521,7 +823,12 @@ static Weights *load_weights(const char *path, const LogSink *sink) {
         LOG_ERROR(sink, "%s: non-finite matrix entry", path);
         goto done;
     }
-    if (WR_TAIL_FLOAT32_AFTER >= 0.0) {
+    if (NW == 1) { /* the single wheel's pair table */
+        wt->offset[0] = 0.0;
+        wt->pair_index[0][0] = 0;
+        wt->pair_shift[0][0] = 0;
+    }
+    if (WR_TAIL_FLOAT32_AFTER >= 0.0 && NW == 1) {
         /* The far tail as float32: the doubles rail_w holds there are rounded to the same
          * values, so the preload and every sum see one set of weights (Stepper's
          * tail_float32_after). */
@@ -542,12 +849,13 @@ static Weights *load_weights(const char *path, const LogSink *sink) {
             }
         }
     }
-    protect_matrix(wt->rail_w, count, 1);
+    protect_matrix(wt->rail_w, count * wt->n_mat, 1);
     protect_matrix(wt->sleeper_w, count, 1);
     ok = 1;
 done:
     if (f) fclose(f);
     free(green);
+    free(tables);
     if (!ok) {
         free_weights(wt);
         wt = NULL;
@@ -607,7 +915,10 @@ static int load_green(Model *m, const char *resource_dir) {
     m->sleeper_w = wt->sleeper_w;
     m->split = wt->split;
     m->rail_tail = wt->rail_tail;
-    m->buf = calloc(2 * (size_t)m->n_lags, sizeof(double));
+    memcpy(m->offset, wt->offset, sizeof m->offset);
+    memcpy(m->pair_index, wt->pair_index, sizeof m->pair_index);
+    memcpy(m->pair_shift, wt->pair_shift, sizeof m->pair_shift);
+    m->buf = calloc(NW * 2 * (size_t)m->n_lags, sizeof(double));
     if (!m->buf) LOG_ERROR(m->sink, "out of memory for the force history");
     return m->buf != NULL;
 }
@@ -724,25 +1035,47 @@ static int profile_covers(const Model *m, double x) {
 
 /* ============================================================== the instance */
 
+/* A variable's name: `name` for one wheel, `wheel_<i>.name` for several. */
+typedef struct {
+    char text[64];
+} Name;
+
+static Name wheel_var(int i, const char *name) {
+    Name n;
+    if (NW == 1)
+        snprintf(n.text, sizeof n.text, "%s", name);
+    else
+        snprintf(n.text, sizeof n.text, "wheel_%d.%s", i, name);
+    return n;
+}
+
+static const char *input_names[WR_N_INPUTS] = {"irregularity", "static_load", "wheel_displacement"};
+
 void model_reset(Model *m) {
     WRState *s = &m->s;
     m->stale = 1;
     m->diverged = 0;
-    m->zr_last = 0.0;
+    memset(m->zr_last, 0, sizeof m->zr_last);
     memset(s, 0, sizeof *s);
     s->mode = MODE_INSTANTIATED;
-    s->mass = WR_DEFAULT_WHEEL_MASS;
-    s->hertz = WR_DEFAULT_HERTZ_CONSTANT;
-    s->k_lin_param = WR_DEFAULT_LINEAR_STIFFNESS;
+    static const double mass[NW] = {WR_DEFAULT_WHEEL_MASS};
+    static const double hertz[NW] = {WR_DEFAULT_HERTZ_CONSTANT};
+    static const double k_lin[NW] = {WR_DEFAULT_LINEAR_STIFFNESS};
+    static const double load[NW] = {WR_DEFAULT_STATIC_LOAD};
+    for (int i = 0; i < NW; i++) {
+        s->mass[i] = mass[i];
+        s->hertz[i] = hertz[i];
+        s->k_lin_param[i] = k_lin[i];
+        s->u[i][1] = load[i];
+    }
     s->start = WR_DEFAULT_START_POSITION;
     s->coupling = WR_DEFAULT_COUPLING;
     s->law = WR_DEFAULT_CONTACT_LAW;
     s->initial = WR_DEFAULT_INITIAL_STATE;
-    s->u[1] = WR_DEFAULT_STATIC_LOAD;
     free(m->profile_file);
     m->profile_file = copy_string(WR_DEFAULT_PROFILE_FILE);
     free_profile(m);
-    if (m->buf) memset(m->buf, 0, 2 * (size_t)m->n_lags * sizeof(double));
+    if (m->buf) memset(m->buf, 0, NW * 2 * (size_t)m->n_lags * sizeof(double));
 }
 
 Model *model_new(const char *resource_dir, const LogSink *sink) {
@@ -761,8 +1094,8 @@ Model *model_new(const char *resource_dir, const LogSink *sink) {
         return NULL;
     }
     model_reset(m);
-    LOG_INFO(m->sink, "Green matrix %u x %u, V = %g m/s, dt = %g s, d = %g m", m->n_rows,
-             m->n_lags, m->speed, m->dt, m->spacing);
+    LOG_INFO(m->sink, "Green matrix %u x %u, V = %g m/s, dt = %g s, d = %g m, %d wheel(s)",
+             m->n_rows, m->n_lags, m->speed, m->dt, m->spacing, NW);
     return m;
 }
 
@@ -782,39 +1115,51 @@ Status model_setup(Model *m, double start_time) {
 }
 
 static int inputs_finite(const Model *m) {
-    static const char *names[WR_N_INPUTS] = {"irregularity", "static_load", "wheel_displacement"};
-    for (int i = 0; i < WR_N_INPUTS; i++) {
-        if (!isfinite(m->s.u[i]) || !isfinite(m->s.du[i])) {
-            LOG_ERROR(m->sink, "input %s (or its derivative) is not finite (%g, %g); nothing was advanced",
-                      names[i], m->s.u[i], m->s.du[i]);
-            return 0;
+    for (int i = 0; i < NW; i++)
+        for (int k = 0; k < WR_N_INPUTS; k++) {
+            if (!isfinite(m->s.u[i][k]) || !isfinite(m->s.du[i][k])) {
+                LOG_ERROR(m->sink, "input %s (or its derivative) is not finite (%g, %g); nothing "
+                          "was advanced", wheel_var(i, input_names[k]).text, m->s.u[i][k],
+                          m->s.du[i][k]);
+                return 0;
+            }
         }
-    }
     return 1;
+}
+
+/* Track position of wheel i's contact point after `step` steps, m. */
+static double position_at(const Model *m, int i, int64_t step) {
+    return m->s.start + (double)step * (m->speed * m->dt) - m->offset[i];
 }
 
 /* Check the parameters, derive the linear law's reference, load the profile and build
  * the state at the start time from the current parameters and inputs. */
 static Status initial_state(Model *m) {
     WRState *s = &m->s;
-    if (!(s->mass > 0.0) || !isfinite(s->mass)) {
-        LOG_ERROR(m->sink, "wheel_mass must be finite and > 0 kg, got %g", s->mass);
-        return STATUS_ERROR;
-    }
-    if (!(s->hertz > 0.0) || !isfinite(s->hertz)) {
-        LOG_ERROR(m->sink, "hertz_constant must be finite and > 0 N/m^1.5, got %g", s->hertz);
-        return STATUS_ERROR;
-    }
-    if (!(s->k_lin_param >= 0.0) || !isfinite(s->k_lin_param)) {
-        LOG_ERROR(m->sink, "linear_stiffness must be finite and >= 0 N/m (0: Hertz tangent), got %g",
-                  s->k_lin_param);
-        return STATUS_ERROR;
+    for (int i = 0; i < NW; i++) {
+        if (!(s->mass[i] > 0.0) || !isfinite(s->mass[i])) {
+            LOG_ERROR(m->sink, "%s must be finite and > 0 kg, got %g",
+                      wheel_var(i, "wheel_mass").text, s->mass[i]);
+            return STATUS_ERROR;
+        }
+        if (!(s->hertz[i] > 0.0) || !isfinite(s->hertz[i])) {
+            LOG_ERROR(m->sink, "%s must be finite and > 0 N/m^1.5, got %g",
+                      wheel_var(i, "hertz_constant").text, s->hertz[i]);
+            return STATUS_ERROR;
+        }
+        if (!(s->k_lin_param[i] >= 0.0) || !isfinite(s->k_lin_param[i])) {
+            LOG_ERROR(m->sink, "%s must be finite and >= 0 N/m (0: Hertz tangent), got %g",
+                      wheel_var(i, "linear_stiffness").text, s->k_lin_param[i]);
+            return STATUS_ERROR;
+        }
     }
     if (!inputs_finite(m)) return STATUS_ERROR;
-    if (s->u[1] < 0.0) {
-        LOG_ERROR(m->sink, "static_load must be >= 0 N (downward), got %g", s->u[1]);
-        return STATUS_ERROR;
-    }
+    for (int i = 0; i < NW; i++)
+        if (s->u[i][1] < 0.0) {
+            LOG_ERROR(m->sink, "%s must be >= 0 N (downward), got %g",
+                      wheel_var(i, "static_load").text, s->u[i][1]);
+            return STATUS_ERROR;
+        }
     double step_length = m->speed * m->dt;
     double k = s->start / step_length;
     if (!isfinite(s->start) || fabs(k - round(k)) > 1e-6) {
@@ -824,23 +1169,28 @@ static Status initial_state(Model *m) {
     }
     s->row0 = wrap((int64_t)llround(k), m->n_rows);
     if (!load_profile(m, m->profile_file)) return STATUS_ERROR;
-    if (!profile_covers(m, s->start)) {
-        LOG_ERROR(m->sink, "start_position %g m is outside the profile [%g, %g] m", s->start, m->px[0],
-                  m->px[m->n_profile - 1]);
-        return STATUS_ERROR;
+    for (int i = 0; i < NW; i++)
+        if (!profile_covers(m, position_at(m, i, 0))) {
+            LOG_ERROR(m->sink, "start_position %g m puts wheel %d at %g m, outside the profile "
+                      "[%g, %g] m", s->start, i, position_at(m, i, 0), m->px[0],
+                      m->px[m->n_profile - 1]);
+            return STATUS_ERROR;
+        }
+    /* Stepper.__init__: the linear law about each wheel's static load at initialization */
+    for (int i = 0; i < NW; i++) {
+        s->p_ref[i] = s->u[i][1];
+        s->k_lin[i] = s->k_lin_param[i] > 0.0
+                          ? s->k_lin_param[i]
+                          : 1.5 * pow(s->hertz[i], 2.0 / 3.0) * pow(s->p_ref[i], 1.0 / 3.0);
+        s->d_ref[i] = pow(s->p_ref[i] / s->hertz[i], 2.0 / 3.0);
+        if (s->law == 1 && !(s->k_lin[i] > 0.0)) {
+            LOG_ERROR(m->sink, "the linear contact law needs %s > 0 or %s > 0 (for the Hertz "
+                      "tangent)", wheel_var(i, "linear_stiffness").text,
+                      wheel_var(i, "static_load").text);
+            return STATUS_ERROR;
+        }
     }
-    /* Stepper.__init__: the linear law about the static load at initialization */
-    s->p_ref = s->u[1];
-    s->k_lin = s->k_lin_param > 0.0
-                   ? s->k_lin_param
-                   : 1.5 * pow(s->hertz, 2.0 / 3.0) * pow(s->p_ref, 1.0 / 3.0);
-    s->d_ref = pow(s->p_ref / s->hertz, 2.0 / 3.0);
-    if (s->law == 1 && !(s->k_lin > 0.0)) {
-        LOG_ERROR(m->sink, "the linear contact law needs linear_stiffness > 0 or static_load > 0 "
-                  "(for the Hertz tangent)");
-        return STATUS_ERROR;
-    }
-    m->zr_last = s->u[0] + profile_at(m, s->start);
+    for (int i = 0; i < NW; i++) m->zr_last[i] = s->u[i][0] + profile_at(m, position_at(m, i, 0));
     reset_state(m, m->zr_last);
     m->stale = 0;
     return STATUS_OK;
@@ -849,7 +1199,7 @@ static Status initial_state(Model *m) {
 Status model_exit_initialization(Model *m) {
     Status status = m->stale ? initial_state(m) : STATUS_OK;
     if (status > STATUS_WARNING) return status;
-    m->s.du[0] = m->s.du[1] = m->s.du[2] = 0.0;
+    memset(m->s.du, 0, sizeof m->s.du);
     m->s.mode = MODE_STEPPING;
     return status;
 }
@@ -862,25 +1212,31 @@ static Status current(Model *m) {
     return m->stale ? initial_state(m) : STATUS_OK;
 }
 
-/* The divergence criteria of wheelrail_ros.model.coupling, at the communication point:
- * a non-finite state, |P| > WR_MAX_FORCE_RATIO P0 (P0: the static load at
+/* The divergence criteria of wheelrail_ros.model.coupling, at the communication point,
+ * per wheel: a non-finite state, |P| > WR_MAX_FORCE_RATIO P0 (P0: the static load at
  * initialization), or a wheel/rail gap w + z_r - z_w > WR_MAX_SEPARATION. */
 static Status diverged(Model *m) {
     const WRState *s = &m->s;
-    double t = model_time(m), gap = s->w + m->zr_last - s->z;
-    if (!isfinite(s->p) || !isfinite(s->z) || !isfinite(s->v) || !isfinite(s->w))
-        LOG_ERROR(m->sink, "non-finite value at t = %.6g s (P = %g N, z_w = %g m, w = %g m): "
-                  "the run diverged; reset the FMU", t, s->p, s->z, s->w);
-    else if (s->p_ref > 0.0 && fabs(s->p) > WR_MAX_FORCE_RATIO * s->p_ref)
-        LOG_ERROR(m->sink, "contact force %.4g N exceeds %g P0 at t = %.6g s: the run diverged; "
-                  "reset the FMU", fabs(s->p), (double)WR_MAX_FORCE_RATIO, t);
-    else if (gap > WR_MAX_SEPARATION)
-        LOG_ERROR(m->sink, "wheel/rail gap %.3g m exceeds %g m at t = %.6g s: the run diverged; "
-                  "reset the FMU", gap, (double)WR_MAX_SEPARATION, t);
-    else
-        return STATUS_OK;
-    m->diverged = 1;
-    return STATUS_ERROR;
+    double t = model_time(m);
+    for (int i = 0; i < NW; i++) {
+        double gap = s->w[i] + m->zr_last[i] - s->z[i];
+        Name wheel = wheel_var(i, "");
+        const char *who = NW == 1 ? "" : wheel.text;
+        if (!isfinite(s->p[i]) || !isfinite(s->z[i]) || !isfinite(s->v[i]) || !isfinite(s->w[i]))
+            LOG_ERROR(m->sink, "%snon-finite value at t = %.6g s (P = %g N, z_w = %g m, w = %g m): "
+                      "the run diverged; reset the FMU", who, t, s->p[i], s->z[i], s->w[i]);
+        else if (s->p_ref[i] > 0.0 && fabs(s->p[i]) > WR_MAX_FORCE_RATIO * s->p_ref[i])
+            LOG_ERROR(m->sink, "%scontact force %.4g N exceeds %g P0 at t = %.6g s: the run "
+                      "diverged; reset the FMU", who, fabs(s->p[i]), (double)WR_MAX_FORCE_RATIO, t);
+        else if (gap > WR_MAX_SEPARATION)
+            LOG_ERROR(m->sink, "%swheel/rail gap %.3g m exceeds %g m at t = %.6g s: the run "
+                      "diverged; reset the FMU", who, gap, (double)WR_MAX_SEPARATION, t);
+        else
+            continue;
+        m->diverged = 1;
+        return STATUS_ERROR;
+    }
+    return STATUS_OK;
 }
 
 Status model_do_step(Model *m, double current_time, double h) {
@@ -907,37 +1263,42 @@ Status model_do_step(Model *m, double current_time, double h) {
     int64_t n = (int64_t)n_sub;
     if (!inputs_finite(m)) return STATUS_ERROR;
     /* the inputs are linear over the step: check both ends before touching the state */
-    double l = m->speed * dt;
-    double x_first = s->start + (double)(s->step + 1) * l;
-    double x_last = s->start + (double)(s->step + n) * l;
-    double p0_end = s->u[1] + s->du[1] * (n_sub * dt);
-    if (s->coupling == 0 && (s->u[1] < 0.0 || p0_end < 0.0)) {
-        LOG_ERROR(m->sink, "doStep: static_load must stay >= 0 N over the step (%g to %g N); nothing "
-                  "was advanced", s->u[1], p0_end);
-        return STATUS_ERROR;
+    for (int i = 0; i < NW; i++) {
+        double p0_end = s->u[i][1] + s->du[i][1] * (n_sub * dt);
+        if (s->coupling == 0 && (s->u[i][1] < 0.0 || p0_end < 0.0)) {
+            LOG_ERROR(m->sink, "doStep: %s must stay >= 0 N over the step (%g to %g N); nothing "
+                      "was advanced", wheel_var(i, "static_load").text, s->u[i][1], p0_end);
+            return STATUS_ERROR;
+        }
+        if (!isfinite(p0_end) || !isfinite(s->u[i][0] + s->du[i][0] * (n_sub * dt)) ||
+            !isfinite(s->u[i][2] + s->du[i][2] * (n_sub * dt))) {
+            LOG_ERROR(m->sink, "doStep: an extrapolated input is not finite; nothing was advanced");
+            return STATUS_ERROR;
+        }
+        double x_first = position_at(m, i, s->step + 1), x_last = position_at(m, i, s->step + n);
+        if (!profile_covers(m, x_first) || !profile_covers(m, x_last)) {
+            Name wheel = wheel_var(i, "");
+            LOG_ERROR(m->sink, "doStep: %spositions %g to %g m leave the profile [%g, %g] m; "
+                      "nothing was advanced", NW == 1 ? "" : wheel.text, x_first, x_last,
+                      m->px[0], m->px[m->n_profile - 1]);
+            return STATUS_ERROR;
+        }
     }
-    if (!isfinite(p0_end) || !isfinite(s->u[0] + s->du[0] * (n_sub * dt)) ||
-        !isfinite(s->u[2] + s->du[2] * (n_sub * dt))) {
-        LOG_ERROR(m->sink, "doStep: an extrapolated input is not finite; nothing was advanced");
-        return STATUS_ERROR;
-    }
-    if (!profile_covers(m, x_first) || !profile_covers(m, x_last)) {
-        LOG_ERROR(m->sink, "doStep: positions %g to %g m leave the profile [%g, %g] m; nothing was "
-                  "advanced", x_first, x_last, m->px[0], m->px[m->n_profile - 1]);
-        return STATUS_ERROR;
-    }
-    s->contact_loss = 0;
+    for (int i = 0; i < NW; i++) s->contact_loss[i] = 0;
+    double zr[NW], p0[NW], zw[NW];
     for (int64_t k = 1; k <= n; k++) {
         double tau = (double)k * dt; /* time since the communication point */
-        double zr = s->u[0] + s->du[0] * tau;
-        if (m->n_profile) zr = zr + profile_at(m, s->start + (double)(s->step + 1) * l);
-        double p0 = s->u[1] + s->du[1] * tau;
-        double zw = s->u[2] + s->du[2] * tau;
+        for (int i = 0; i < NW; i++) {
+            zr[i] = s->u[i][0] + s->du[i][0] * tau;
+            if (m->n_profile) zr[i] = zr[i] + profile_at(m, position_at(m, i, s->step + 1));
+            p0[i] = s->u[i][1] + s->du[i][1] * tau;
+            zw[i] = s->u[i][2] + s->du[i][2] * tau;
+        }
         advance(m, zr, p0, zw);
-        m->zr_last = zr;
+        memcpy(m->zr_last, zr, sizeof zr);
     }
     /* a derivative is valid for one step only (and is cleared by setting the input) */
-    s->du[0] = s->du[1] = s->du[2] = 0.0;
+    memset(s->du, 0, sizeof s->du);
     return diverged(m);
 }
 
@@ -950,10 +1311,12 @@ Mode model_mode(const Model *m) { return m->s.mode; }
 double model_time(const Model *m) { return m->s.start_time + (double)m->s.step * m->dt; }
 
 VariableType model_variable_type(uint32_t vr) {
-    switch (vr) {
+    uint32_t i, k;
+    if (!decode(vr, &i, &k)) return TYPE_NONE;
+    switch (k) {
     case VR_IRREGULARITY: case VR_STATIC_LOAD: case VR_WHEEL_DISPLACEMENT:
     case VR_CONTACT_FORCE: case VR_WHEEL_DISPLACEMENT_OUT: case VR_RAIL_DISPLACEMENT:
-    case VR_SLEEPER_DISPLACEMENT: case VR_POSITION: case VR_WHEEL_VELOCITY:
+    case VR_SLEEPER_DISPLACEMENT: case VR_POSITION: case VR_WHEEL_VELOCITY: case VR_OFFSET:
     case VR_WHEEL_MASS: case VR_HERTZ_CONSTANT: case VR_LINEAR_STIFFNESS:
     case VR_START_POSITION: case VR_SPEED: case VR_DT: case VR_SPACING:
         return TYPE_FLOAT64;
@@ -967,14 +1330,13 @@ VariableType model_variable_type(uint32_t vr) {
 }
 
 /* The min/max of the modelDescription: an input outside is used, with a warning. */
-static Status input_range(Model *m, uint32_t vr, double value) {
-    static const char *names[WR_N_INPUTS] = {"irregularity", "static_load", "wheel_displacement"};
+static Status input_range(Model *m, uint32_t i, uint32_t k, double value) {
     static const double lo[WR_N_INPUTS] = {-WR_MAX_IRREGULARITY, 0.0, -WR_MAX_DISPLACEMENT};
     static const double hi[WR_N_INPUTS] = {WR_MAX_IRREGULARITY, WR_MAX_STATIC_LOAD,
                                            WR_MAX_DISPLACEMENT};
-    if (!(value >= lo[vr] && value <= hi[vr]) && isfinite(value)) {
-        LOG_WARNING(m->sink, "input %s = %g is outside its range [%g, %g]", names[vr], value,
-                    lo[vr], hi[vr]);
+    if (!(value >= lo[k] && value <= hi[k]) && isfinite(value)) {
+        LOG_WARNING(m->sink, "input %s = %g is outside its range [%g, %g]",
+                    wheel_var((int)i, input_names[k]).text, value, lo[k], hi[k]);
         return STATUS_WARNING;
     }
     return STATUS_OK;
@@ -996,23 +1358,26 @@ static int can_set_parameter(Model *m, const char *name) {
 
 Status model_get_float64(Model *m, uint32_t vr, double *value) {
     const WRState *s = &m->s;
-    if (vr >= VR_CONTACT_FORCE && vr <= VR_WHEEL_VELOCITY) {
+    uint32_t i, k;
+    if (!decode(vr, &i, &k)) return bad_vr(m, "getReal", vr);
+    if (k >= VR_CONTACT_FORCE && k <= VR_WHEEL_VELOCITY) {
         Status status = current(m);
         if (status > STATUS_WARNING) return status;
     }
-    switch (vr) {
-    case VR_IRREGULARITY: *value = s->u[0]; break;
-    case VR_STATIC_LOAD: *value = s->u[1]; break;
-    case VR_WHEEL_DISPLACEMENT: *value = s->u[2]; break;
-    case VR_CONTACT_FORCE: *value = s->p; break;
-    case VR_WHEEL_DISPLACEMENT_OUT: *value = s->z; break;
-    case VR_RAIL_DISPLACEMENT: *value = s->w; break;
+    switch (k) {
+    case VR_IRREGULARITY: case VR_STATIC_LOAD: case VR_WHEEL_DISPLACEMENT:
+        *value = s->u[i][k];
+        break;
+    case VR_CONTACT_FORCE: *value = s->p[i]; break;
+    case VR_WHEEL_DISPLACEMENT_OUT: *value = s->z[i]; break;
+    case VR_RAIL_DISPLACEMENT: *value = s->w[i]; break;
     case VR_SLEEPER_DISPLACEMENT: *value = sleeper_displacement(m); break;
-    case VR_POSITION: *value = s->start + (double)s->step * (m->speed * m->dt); break;
-    case VR_WHEEL_VELOCITY: *value = s->v; break;
-    case VR_WHEEL_MASS: *value = s->mass; break;
-    case VR_HERTZ_CONSTANT: *value = s->hertz; break;
-    case VR_LINEAR_STIFFNESS: *value = s->k_lin_param; break;
+    case VR_POSITION: *value = position_at(m, (int)i, s->step); break;
+    case VR_WHEEL_VELOCITY: *value = s->v[i]; break;
+    case VR_OFFSET: *value = m->offset[i]; break;
+    case VR_WHEEL_MASS: *value = s->mass[i]; break;
+    case VR_HERTZ_CONSTANT: *value = s->hertz[i]; break;
+    case VR_LINEAR_STIFFNESS: *value = s->k_lin_param[i]; break;
     case VR_START_POSITION: *value = s->start; break;
     case VR_SPEED: *value = m->speed; break;
     case VR_DT: *value = m->dt; break;
@@ -1024,42 +1389,39 @@ Status model_get_float64(Model *m, uint32_t vr, double *value) {
 
 Status model_set_float64(Model *m, uint32_t vr, double value) {
     WRState *s = &m->s;
-    switch (vr) {
+    uint32_t i, k;
+    if (!decode(vr, &i, &k)) return bad_vr(m, "setReal", vr);
+    double *target;
+    const char *name;
+    switch (k) {
     case VR_IRREGULARITY:
     case VR_STATIC_LOAD:
     case VR_WHEEL_DISPLACEMENT:
         /* checked (finite, P0 >= 0) at the next doStep, which refuses it */
-        s->u[vr] = value;
-        s->du[vr] = 0.0;
+        s->u[i][k] = value;
+        s->du[i][k] = 0.0;
         m->stale = 1;
-        return input_range(m, vr, value);
-    case VR_WHEEL_MASS:
-        if (!can_set_parameter(m, "wheel_mass")) return STATUS_ERROR;
-        s->mass = value;
-        return STATUS_OK;
-    case VR_HERTZ_CONSTANT:
-        if (!can_set_parameter(m, "hertz_constant")) return STATUS_ERROR;
-        s->hertz = value;
-        return STATUS_OK;
-    case VR_LINEAR_STIFFNESS:
-        if (!can_set_parameter(m, "linear_stiffness")) return STATUS_ERROR;
-        s->k_lin_param = value;
-        return STATUS_OK;
-    case VR_START_POSITION:
-        if (!can_set_parameter(m, "start_position")) return STATUS_ERROR;
-        s->start = value;
-        return STATUS_OK;
+        return input_range(m, i, k, value);
+    case VR_WHEEL_MASS: target = &s->mass[i], name = "wheel_mass"; break;
+    case VR_HERTZ_CONSTANT: target = &s->hertz[i], name = "hertz_constant"; break;
+    case VR_LINEAR_STIFFNESS: target = &s->k_lin_param[i], name = "linear_stiffness"; break;
+    case VR_START_POSITION: target = &s->start, name = "start_position"; break;
     case VR_CONTACT_FORCE: case VR_WHEEL_DISPLACEMENT_OUT: case VR_RAIL_DISPLACEMENT:
-    case VR_SLEEPER_DISPLACEMENT: case VR_POSITION: case VR_WHEEL_VELOCITY:
+    case VR_SLEEPER_DISPLACEMENT: case VR_POSITION: case VR_WHEEL_VELOCITY: case VR_OFFSET:
     case VR_SPEED: case VR_DT: case VR_SPACING:
         LOG_ERROR(m->sink, "setReal: value reference %u is an output or a constant", vr);
         return STATUS_ERROR;
     default: return bad_vr(m, "setReal", vr);
     }
+    if (!can_set_parameter(m, k == VR_START_POSITION ? name : wheel_var((int)i, name).text))
+        return STATUS_ERROR;
+    *target = value;
+    return STATUS_OK;
 }
 
 Status model_set_input_derivative(Model *m, uint32_t vr, int order, double value) {
-    if (vr > VR_WHEEL_DISPLACEMENT) {
+    uint32_t i, k;
+    if (!decode(vr, &i, &k) || k > VR_WHEEL_DISPLACEMENT) {
         LOG_ERROR(m->sink, "setRealInputDerivatives: value reference %u is not a Real input", vr);
         return STATUS_ERROR;
     }
@@ -1067,7 +1429,7 @@ Status model_set_input_derivative(Model *m, uint32_t vr, int order, double value
         LOG_ERROR(m->sink, "setRealInputDerivatives: only order 1 is supported, got %d", order);
         return STATUS_ERROR;
     }
-    m->s.du[vr] = value;
+    m->s.du[i][k] = value;
     return STATUS_OK;
 }
 
@@ -1106,11 +1468,13 @@ Status model_set_integer(Model *m, uint32_t vr, int64_t value) {
 }
 
 Status model_get_boolean(Model *m, uint32_t vr, int *value) {
-    switch (vr) {
+    uint32_t i, k;
+    if (!decode(vr, &i, &k)) return bad_vr(m, "getBoolean", vr);
+    switch (k) {
     case VR_CONTACT_LOSS: {
         Status status = current(m);
         if (status > STATUS_WARNING) return status;
-        *value = m->s.contact_loss;
+        *value = m->s.contact_loss[i];
         break;
     }
     case VR_WHEEL_INSIDE: *value = m->s.coupling == 0; break;
@@ -1124,16 +1488,18 @@ Status model_get_boolean(Model *m, uint32_t vr, int *value) {
 Status model_set_boolean(Model *m, uint32_t vr, int value) {
     static const char *names[] = {"wheel_inside", "preloaded", "linear_contact"};
     int *target;
-    switch (vr) {
+    uint32_t i, k;
+    if (!decode(vr, &i, &k)) return bad_vr(m, "setBoolean", vr);
+    switch (k) {
     case VR_WHEEL_INSIDE: target = &m->s.coupling; value = !value; break;
     case VR_PRELOADED: target = &m->s.initial; value = value != 0; break;
     case VR_LINEAR_CONTACT: target = &m->s.law; value = value != 0; break;
     case VR_CONTACT_LOSS:
-        LOG_ERROR(m->sink, "setBoolean: contact_loss is an output");
+        LOG_ERROR(m->sink, "setBoolean: %s is an output", wheel_var((int)i, "contact_loss").text);
         return STATUS_ERROR;
     default: return bad_vr(m, "setBoolean", vr);
     }
-    if (!can_set_parameter(m, names[vr - VR_WHEEL_INSIDE])) return STATUS_ERROR;
+    if (!can_set_parameter(m, names[k - VR_WHEEL_INSIDE])) return STATUS_ERROR;
     *target = value;
     return STATUS_OK;
 }
@@ -1163,15 +1529,15 @@ Status model_set_string(Model *m, uint32_t vr, const char *value) {
 
 /* ============================================================== the state as bytes */
 
-/* The WRState struct, then the force history (2 n_lags doubles): for the same binary
- * (cosimulation.c adds a version, the FMU's token and a checksum when serializing). */
-size_t model_state_size(const Model *m) {
-    return sizeof(WRState) + 2 * (size_t)m->n_lags * sizeof(double);
-}
+/* The WRState struct, then the force histories (NW x 2 n_lags doubles): for the same
+ * binary (cosimulation.c adds a version, the FMU's token and a checksum when serializing). */
+static size_t history_bytes(const Model *m) { return NW * 2 * (size_t)m->n_lags * sizeof(double); }
+
+size_t model_state_size(const Model *m) { return sizeof(WRState) + history_bytes(m); }
 
 void model_state_save(const Model *m, unsigned char *bytes) {
     memcpy(bytes, &m->s, sizeof(WRState));
-    memcpy(bytes + sizeof(WRState), m->buf, 2 * (size_t)m->n_lags * sizeof(double));
+    memcpy(bytes + sizeof(WRState), m->buf, history_bytes(m));
 }
 
 Status model_state_restore(Model *m, const unsigned char *bytes, size_t size) {
@@ -1188,7 +1554,7 @@ Status model_state_restore(Model *m, const unsigned char *bytes, size_t size) {
         return STATUS_ERROR;
     }
     m->s = s;
-    memcpy(m->buf, bytes + sizeof(WRState), 2 * (size_t)m->n_lags * sizeof(double));
+    memcpy(m->buf, bytes + sizeof(WRState), history_bytes(m));
     m->stale = s.mode == MODE_INSTANTIATED || s.mode == MODE_INITIALIZATION;
     m->diverged = 0;
     return STATUS_OK;

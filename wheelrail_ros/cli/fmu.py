@@ -11,6 +11,7 @@ Examples
     wheelrail fmu --precision mixed -o fast.fmu            # float32 far tail, ~1.6x faster
     wheelrail fmu --coupling displacement --initial rest --contact linear -o t.fmu
     wheelrail fmu --vehicle -o QuarterVehicle.fmu           # the quarter vehicle FMU
+    wheelrail fmu --wheels 0,2.5 -o Bogie.fmu               # one track FMU for a bogie
 """
 
 from __future__ import annotations
@@ -44,6 +45,12 @@ DESCRIPTION = (
     "it, the cached default matrix for --speed/--dt (computed once if missing). --track "
     "gives the wheel mass, static load and Hertz constant defaults."
 )
+
+
+def _wheel_offsets(text: str) -> tuple[float, ...]:
+    from ._vehicle import wheel_offsets  # numpy only when the option is used
+
+    return wheel_offsets(text)
 
 
 def _configure(p: argparse.ArgumentParser) -> None:
@@ -112,6 +119,13 @@ def _configure(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--contact", choices=("hertz", "linear"), default="hertz",
         help="start value of contact_law (default hertz)",
+    )  # fmt: skip
+    p.add_argument(
+        "--wheels", type=_wheel_offsets, default=None, metavar="A0,A1,...",
+        help="several wheels on the rail in one FMU, coupled through the track: their offsets "
+        "behind the leading wheel, m (one of them 0; e.g. 0,2.5 for a bogie; up to 9 wheels). "
+        "Wheel i's variables are wheel_<i>.<name>; --green may be a vehicle matrix file "
+        "(wheelrail precompute --wheels) or a single-wheel one",
     )  # fmt: skip
     p.add_argument(
         "--vehicle", nargs="?", const="", default=None, metavar="FILE.yaml",
@@ -191,9 +205,11 @@ def _run_fmu(args: argparse.Namespace) -> int:
     if args.green is not None:
         if args.memory is not None:
             raise CLIError("--memory sets the cached matrix; a --green file has its own")
-        matrix = green_matrix.load_green_matrix(
-            args.green, model.track if args.track is not None else None
-        )
+        matrix = _vehicle_file(args) if args.wheels and len(args.wheels) > 1 else None
+        if matrix is None:
+            matrix = green_matrix.load_green_matrix(
+                args.green, model.track if args.track is not None else None
+            )
     else:
         from ._options import matrix_settings
 
@@ -208,6 +224,11 @@ def _run_fmu(args: argparse.Namespace) -> int:
         settings = matrix_settings(ns, model.track.sleeper.spacing)
         with progress_bar(args.quiet, "green matrix") as progress:
             matrix, _ = green_matrix.cached_green_matrix(model.track, settings, progress=progress)
+    wheels = args.wheels or (0.0,)
+    if len(wheels) > 1:
+        if args.precision != "float64":
+            raise CLIError("--precision mixed is for one wheel; drop it with --wheels")
+        matrix = _vehicle_matrix(args, matrix, wheels)
     out = fmu_build.build_fmu(
         matrix,
         output,
@@ -221,15 +242,41 @@ def _run_fmu(args: argparse.Namespace) -> int:
         contact_law=args.contact,
     )
     s = matrix.settings
-    n_g, n_t = matrix.rail.shape
+    n_g, n_t = matrix.shape if len(wheels) > 1 else matrix.rail.shape
+    layout = f", {len(wheels)} wheels at {','.join(f'{a:g}' for a in wheels)} m" * (len(wheels) > 1)
     print(
         f"FMU (FMI {args.fmi_version}.0 co-simulation) written: {out}, "
-        f"{file_size_mb(out):.1f} MB, matrix {n_g} x {n_t}, V = {s.speed:g} m/s, "
+        f"{file_size_mb(out):.1f} MB, matrix {n_g} x {n_t}{layout}, V = {s.speed:g} m/s, "
         f"dt = {s.dt:g} s, {args.coupling or 'wheel'} coupling, {args.initial} start, "
         f"{args.contact} contact, {time.perf_counter() - start:.1f} s"
     )
     sys.stdout.flush()
     return 0
+
+
+def _vehicle_file(args: argparse.Namespace) -> Any:
+    """``--green`` as a vehicle matrix file for ``--wheels``, or None if it is another kind."""
+    from ..model import green_matrix, vehicle_green
+
+    try:
+        return vehicle_green.load_vehicle_green(args.green, offsets=args.wheels)
+    except green_matrix.GreenMatrixFileError as exc:
+        if "stale" in str(exc):
+            raise CLIError(f"--green {args.green}: {exc}") from None
+        return None  # a single-wheel file: the cross matrices are made from it
+
+
+def _vehicle_matrix(args: argparse.Namespace, matrix: Any, wheels: tuple[float, ...]) -> Any:
+    """Return the cross Green matrices of ``wheels`` for a single-wheel ``matrix`` (cached)."""
+    from ..model import vehicle_green
+
+    if isinstance(matrix, vehicle_green.VehicleGreen):
+        return matrix
+    with progress_bar(args.quiet, "cross matrices") as progress:
+        vehicle, _ = vehicle_green.cached_vehicle_green(
+            matrix.track, matrix.settings, wheels, green=matrix, progress=progress
+        )
+    return vehicle
 
 
 def main(argv: Sequence[str] | None = None) -> int:

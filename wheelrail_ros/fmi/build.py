@@ -39,28 +39,32 @@ import os
 import platform
 import re
 import shutil
-import struct
 import subprocess
 import sys
 import tempfile
 import time
 import uuid
 import zipfile
-import zlib
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from xml.sax.saxutils import escape
 
-import numpy as np
-
 from .. import __version__
 from ..model.coupling import MAX_FORCE_RATIO, MAX_SEPARATION
-from ..model.green_matrix import GreenMatrix, load_green_matrix, settings_hash
+from ..model.green_matrix import GreenMatrix, load_green_matrix
 from ..model.parameters import Contact, Wheel
 from ..model.vehicle import QuarterVehicle
+from ..model.vehicle_green import VehicleGreen
+from .track_resource import (
+    MAX_WHEELS,
+    MODEL_IDENTIFIER,
+    parameter_hash,
+    vehicle_parameter_hash,
+    wheel_model_description,
+    write_green_resource,
+    write_vehicle_resource,
+)
 
-MODEL_IDENTIFIER = "WheelRailTrack"
-RESOURCE_VERSION = 2
 COUPLINGS = ("wheel", "displacement")  # the track's coupling enumeration, in value order
 INITIAL_STATES = ("rest", "preloaded")
 CONTACT_LAWS = ("hertz", "linear")
@@ -70,7 +74,6 @@ MAX_STATIC_LOAD = 1e6  # N
 MAX_DISPLACEMENT = 0.05  # m, |z_w|
 MAX_CONTACT_FORCE = 1e7  # N, the vehicle's input
 MAX_WHEEL_VELOCITY = 10.0  # m/s, the vehicle's input
-HASH_LEN = 64
 FMI_VERSIONS = (2, 3)
 PRECISIONS = ("float64", "mixed")
 MIXED_TAIL_AFTER_S = 0.01  # lags from 10 ms on are stored as float32 with precision="mixed"
@@ -181,59 +184,6 @@ def _num(value: float) -> str:
     return repr(float(value))
 
 
-def parameter_hash(
-    green: GreenMatrix,
-    wheel: Wheel,
-    contact: Contact,
-    profile_bytes: bytes | None,
-    precision: str = "float64",
-    config: tuple[str, str, str] = ("wheel", "preloaded", "hertz"),
-) -> str:
-    """SHA-256 identity of an FMU: the matrix (track, settings, content) and the defaults."""
-    content = hashlib.sha256()
-    for name in ("rail", "sleeper"):
-        a = np.ascontiguousarray(getattr(green, name), dtype="<f8")
-        content.update(name.encode() + str(a.shape).encode() + a.tobytes())
-    identity = {
-        "format": f"{MODEL_IDENTIFIER}/{RESOURCE_VERSION}",
-        "matrix": settings_hash(green.track, green.settings),
-        "content": content.hexdigest(),
-        "wheel": [wheel.mass, wheel.static_load],
-        "contact": [contact.hertz_constant, contact.linear_stiffness],
-        "profile": hashlib.sha256(profile_bytes).hexdigest() if profile_bytes else None,
-        "config": list(config),
-    }
-    if precision != "float64":  # the exact build keeps the identity it always had
-        identity["precision"] = precision
-    return hashlib.sha256(json.dumps(identity, sort_keys=True).encode()).hexdigest()
-
-
-def write_green_resource(green: GreenMatrix, path: str | Path, hash_: str) -> None:
-    """Write ``resources/green.bin`` (layout in the module docstring)."""
-    if len(hash_) != HASH_LEN or not hash_.isascii():
-        raise ValueError(f"the parameter hash must be {HASH_LEN} ASCII characters")
-    rail = np.ascontiguousarray(green.rail, dtype="<f8")
-    sleeper = np.ascontiguousarray(green.sleeper, dtype="<f8")
-    if rail.ndim != 2 or rail.shape != sleeper.shape or rail.shape[1] < 2:
-        raise ValueError(f"bad Green matrix shape {rail.shape} / {sleeper.shape}")
-    if not (np.all(np.isfinite(rail)) and np.all(np.isfinite(sleeper))):
-        raise ValueError("the Green matrix holds non-finite values")
-    s = green.settings
-    header = np.zeros(1, dtype=np.dtype([
-        ("magic", "S4"), ("version", "<u4"), ("n_g", "<u4"), ("n_t", "<u4"),
-        ("speed", "<f8"), ("dt", "<f8"), ("spacing", "<f8"), ("hash", f"S{HASH_LEN}"),
-    ]))  # fmt: skip
-    header[0] = (b"WRGM", RESOURCE_VERSION, *rail.shape, s.speed, s.dt,
-                 green.track.sleeper.spacing, hash_.encode())  # fmt: skip
-    head = header.tobytes()
-    crc = zlib.crc32(sleeper.data, zlib.crc32(rail.data, zlib.crc32(head)))
-    with open(path, "wb") as fh:
-        fh.write(head)
-        fh.write(struct.pack("<II", crc, 0))
-        fh.write(rail.tobytes())
-        fh.write(sleeper.tobytes())
-
-
 def _bool(value: bool) -> str:
     return "true" if value else "false"
 
@@ -266,11 +216,11 @@ def _template(path: Path) -> str:
 
 
 def build_fmu(
-    green_path_or_matrix: GreenMatrix | str | os.PathLike[str],
+    green_path_or_matrix: GreenMatrix | VehicleGreen | str | os.PathLike[str],
     output_path: str | os.PathLike[str],
     *,
-    wheel: Wheel | None = None,
-    contact: Contact | None = None,
+    wheel: Wheel | Sequence[Wheel] | None = None,
+    contact: Contact | Sequence[Contact] | None = None,
     profile: str | os.PathLike[str] | None = None,
     fmi_version: int = 2,
     precision: str = "float64",
@@ -278,17 +228,22 @@ def build_fmu(
     initial: str = "preloaded",
     contact_law: str = "hertz",
 ) -> Path:
-    """Build ``WheelRailTrack.fmu`` (co-simulation) for a Green matrix.
+    """Build ``WheelRailTrack.fmu`` (co-simulation) for a Green matrix, one wheel or N.
 
     Parameters
     ----------
-    green_path_or_matrix : GreenMatrix or path
+    green_path_or_matrix : GreenMatrix, VehicleGreen or path
         The matrix, or a file written by :meth:`GreenMatrix.save` (checked on load).
+        A :class:`~wheelrail_ros.model.vehicle_green.VehicleGreen` of 2 to 9 wheels
+        builds one FMU for all of them, coupled through the rail (the C port of
+        :class:`~wheelrail_ros.model.vehicle_stepper.VehicleStepper`), with the
+        variables of wheel i named ``wheel_<i>.<name>`` (``docs/fmu.md``).
     output_path : path
         The ``.fmu`` to write (replaced atomically).
     wheel, contact : optional
         Start values of static_load, wheel_mass, hertz_constant and linear_stiffness
-        (default: the uic60 preset's, 550 kg, 100 kN, 11.86e10 N/m^1.5, tangent).
+        (default: the uic60 preset's, 550 kg, 100 kN, 11.86e10 N/m^1.5, tangent); one
+        for every wheel or a sequence of one per wheel.
     profile : path, optional
         A CSV of x, z_r (m) shipped as ``resources/profile.csv`` and made the default of
         ``profile_file``; it is added to the irregularity input at every sub-step.
@@ -335,12 +290,21 @@ def build_fmu(
         if value not in choices:
             raise ValueError(f"{name} must be one of {', '.join(choices)}, got {value!r}")
     tail_after = MIXED_TAIL_AFTER_S if precision == "mixed" else -1.0
-    if isinstance(green_path_or_matrix, GreenMatrix):
+    if isinstance(green_path_or_matrix, (GreenMatrix, VehicleGreen)):
         green = green_path_or_matrix
     else:
         green = load_green_matrix(green_path_or_matrix)  # GreenMatrixFileError is a ValueError
-    wheel = wheel or _DEFAULT_WHEEL
-    contact = contact or _DEFAULT_CONTACT
+    n_wheels = len(green.offsets) if isinstance(green, VehicleGreen) else 1
+    if isinstance(green, VehicleGreen):
+        if not 2 <= n_wheels <= MAX_WHEELS:
+            raise ValueError(
+                f"an FMU for several wheels takes 2 to {MAX_WHEELS} wheels, got {n_wheels} "
+                "(one wheel: give its GreenMatrix)"
+            )
+        if precision != "float64":
+            raise ValueError("precision 'mixed' is for the one-wheel FMU; use float64 with wheels")
+    wheels = _per_wheel("wheel", wheel or _DEFAULT_WHEEL, Wheel, n_wheels)
+    contacts = _per_wheel("contact", contact or _DEFAULT_CONTACT, Contact, n_wheels)
     output = Path(output_path)
     if not output.parent.is_dir():
         raise ValueError(f"cannot write {output}: no such directory {output.parent}")
@@ -351,9 +315,16 @@ def build_fmu(
         Profile.from_csv(profile)  # an ExcitationError (ValueError) names what is wrong
         profile_bytes = Path(profile).read_bytes()
     config = (coupling, initial, contact_law)
-    hash_ = parameter_hash(green, wheel, contact, profile_bytes, precision, config)
+    if isinstance(green, VehicleGreen):
+        hash_ = vehicle_parameter_hash(green, wheels, contacts, profile_bytes, config)
+        n_g, n_t = green.shape
+        extra = (f", {n_wheels} wheels at {', '.join(f'{a:g}' for a in green.offsets)} m, "
+                 f"{len(green.matrices)} matrices")  # fmt: skip
+    else:
+        hash_ = parameter_hash(green, wheels[0], contacts[0], profile_bytes, precision, config)
+        n_g, n_t = green.rail.shape
+        extra = ""
     guid = "{" + str(uuid.UUID(hash_[:32])) + "}"
-    n_g, n_t = green.rail.shape
     s = green.settings
     values = {
         "GUID": guid,
@@ -362,12 +333,13 @@ def build_fmu(
         "TRACK": escape(
             f"sleeper bay {green.track.sleeper.spacing:g} m, V = {s.speed:g} m/s, "
             f"dt = {s.dt:g} s, memory {s.memory:g} s, band limit {s.fmax_hz:g} Hz, "
-            f"matrix {n_g} x {n_t}"
+            f"matrix {n_g} x {n_t}{extra}"
         ),
-        "STATIC_LOAD": _num(wheel.static_load),
-        "WHEEL_MASS": _num(wheel.mass),
-        "HERTZ_CONSTANT": _num(contact.hertz_constant),
-        "LINEAR_STIFFNESS": _num(contact.linear_stiffness or 0.0),
+        "N_WHEELS": str(n_wheels),
+        "STATIC_LOAD": _num(wheels[0].static_load),
+        "WHEEL_MASS": _num(wheels[0].mass),
+        "HERTZ_CONSTANT": _num(contacts[0].hertz_constant),
+        "LINEAR_STIFFNESS": _num(contacts[0].linear_stiffness or 0.0),
         "START_POSITION": _num(0.0),
         "COUPLING": str(COUPLINGS.index(coupling)),
         "CONTACT_LAW": str(CONTACT_LAWS.index(contact_law)),
@@ -389,11 +361,35 @@ def build_fmu(
         "N_LAGS": str(n_t),
         "TAIL_FLOAT32_AFTER": _num(tail_after),
     }
-    resources = {"green.bin": lambda path: write_green_resource(green, path, hash_)}
+    # config.h takes every per-wheel start value, as a C initializer list
+    config_values = {
+        "STATIC_LOAD": ", ".join(_num(w.static_load) for w in wheels),
+        "WHEEL_MASS": ", ".join(_num(w.mass) for w in wheels),
+        "HERTZ_CONSTANT": ", ".join(_num(c.hertz_constant) for c in contacts),
+        "LINEAR_STIFFNESS": ", ".join(_num(c.linear_stiffness or 0.0) for c in contacts),
+    }
+    if isinstance(green, VehicleGreen):
+        vehicle = green
+        resources = {"green.bin": lambda path: write_vehicle_resource(vehicle, path, hash_)}
+
+        def describe(text: str) -> str:
+            return wheel_model_description(text, fmi_version, vehicle.offsets, wheels, contacts)
+    else:
+        single = green
+        resources = {"green.bin": lambda path: write_green_resource(single, path, hash_)}
+        describe = None  # type: ignore[assignment]
     if profile_bytes:
         resources["profile.csv"] = lambda path: path.write_bytes(profile_bytes)
-    _build(MODEL_IDENTIFIER, fmi_version, values, resources, output)
+    _build(MODEL_IDENTIFIER, fmi_version, values, resources, output, config_values, describe)
     return output
+
+
+def _per_wheel(name: str, value: object, kind: type, n: int) -> list:
+    """One value for every wheel, or a sequence of one per wheel (checked)."""
+    items = [value] * n if isinstance(value, kind) else list(value)  # type: ignore[call-overload]
+    if len(items) != n or not all(isinstance(v, kind) for v in items):
+        raise ValueError(f"{name}: give one {kind.__name__} or one per wheel ({n})")
+    return items
 
 
 def _build(
@@ -402,8 +398,14 @@ def _build(
     values: dict[str, str],
     resources: dict[str, Callable[[Path], object]],
     output: Path,
+    config_values: dict[str, str] | None = None,
+    describe: Callable[[str], str] | None = None,
 ) -> None:
-    """Assemble, compile and zip one FMU: the model's sources and the common glue."""
+    """Assemble, compile and zip one FMU: the model's sources and the common glue.
+
+    ``config_values`` override ``values`` in ``config.h``; ``describe`` rewrites the filled
+    model description (the per-wheel variables of an N-wheel track).
+    """
     src_root = fmu_source_dir()
     model_dir = src_root / _MODELS[model_identifier]
     headers = fmi_headers_dir(fmi_version)
@@ -426,9 +428,11 @@ def _build(
                     f"the FMU source {path} cannot be read ({exc.strerror}); set "
                     "WHEELRAIL_FMU_SOURCES to the fmu/ folder"
                 ) from None
-        config = _fill(_template(model_dir / "config.h.in"), values)
+        config = _fill(_template(model_dir / "config.h.in"), {**values, **(config_values or {})})
         (root / "sources" / "config.h").write_text(config)
         md = _fill(_template(model_dir / f"modelDescription{fmi_version}.xml.in"), values)
+        if describe is not None:
+            md = describe(md)
         (root / "modelDescription.xml").write_text(md)
         if fmi_version == 3:  # required by FMI 3 for an FMU with sources
             build = _fill(_template(model_dir / "buildDescription.xml.in"), values)
