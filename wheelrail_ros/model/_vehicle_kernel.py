@@ -1,8 +1,22 @@
-"""The compiled step loop of :class:`~.vehicle_stepper.VehicleStepper` (eq. (40), N wheels).
+"""The compiled step loop of :class:`~.vehicle_stepper.VehicleStepper` (eq. (40), sources).
 
-Kept apart from the stepper class so that each module stays readable; the state
-layouts (``_F_*``, ``_I_*``, ``_O_*``, ``_P_*``) are those of the single-wheel
-stepper, one row per wheel.
+Kept apart from the stepper class so that each module stays readable. The loop
+knows *unknowns*: each is a source (a force whose history is convolved, one ring
+buffer each) and a receiver (a displacement that enters the unknown's law). The
+first N are the wheels (the single-wheel stepper's layouts ``_F_*``, ``_O_*``,
+``_P_*``, one row each); any further ones (local support defects) have a law of
+:mod:`~.coupled_contact` and no wheel.
+
+Per step and per (receiver u, source s) pair the weights are given as *terms*:
+term slot l covers the lags ``lo[l] <= m < hi[l]`` with the weight row
+``t_row[k, u, s, l]`` of the weight stack times ``t_coef[k, u, s, l]`` (a row
+below 0 ends the pair's terms). A row index below ``w64.shape[0]`` is a row of the
+static stack (float64 up to ``split[row]``, float32 from there), one above it a
+row of ``d64`` (float64, rows made for this call). A constant speed on the
+periodic track is one term of coefficient 1 over every lag; an interpolation
+between matrices or a lag-dependent speed are several; rows evaluated per step
+(the exact route, a wheel near a defective sleeper) go through ``d64``. The
+caller (a row provider, :mod:`~.green_rows`) fills the terms; this loop only sums.
 """
 
 from __future__ import annotations
@@ -16,11 +30,11 @@ from .coupled_contact import _solve_coupled
 from .stepper import (
     _F_P,
     _F_P0,
+    _F_S,
     _F_V,
     _F_W,
     _F_Z,
     _I_HEAD,
-    _I_ROW0,
     _I_STEP,
     _O_ITER,
     _O_P,
@@ -52,16 +66,40 @@ def _history_part(weights: Real, window: Real, first: int, last: int) -> float:
 
 
 @_jit
+def _term_sum(
+    w64: Real, w32: npt.NDArray[np.float32], split: npt.NDArray[np.int64], d64: Real,
+    row: int, lo: int, hi: int, window: Real,
+) -> float:  # fmt: skip
+    """``sum_{lo<=m<hi, m>=1} W[row, m] window[m-1]`` for a row of either stack."""
+    lo = max(lo, 1)
+    if hi <= lo:
+        return 0.0
+    n_static = w64.shape[0]
+    if row >= n_static:
+        return _history_part(d64[row - n_static], window, lo, hi)
+    last = split[row]
+    if last >= hi:
+        return _history_part(w64[row], window, lo, hi)
+    if last <= lo:
+        return _history_part(w32[row], window, lo, hi)
+    return _history_part(w64[row], window, lo, last) + _history_part(w32[row], window, last, hi)
+
+
+@_jit
 def _advance_vehicle(
     w64: Real,
     w32: npt.NDArray[np.float32],
     split: npt.NDArray[np.int64],
-    pair_index: npt.NDArray[np.int64],
-    pair_shift: npt.NDArray[np.int64],
+    d64: Real,
+    t_row: npt.NDArray[np.int64],
+    t_coef: Real,
+    t_lo: npt.NDArray[np.int64],
+    t_hi: npt.NDArray[np.int64],
     buf: Real,
     istate: npt.NDArray[np.int64],
     fstate: Real,
     params: Real,
+    n_wheels: int,
     dt: float,
     roughness: Real,
     static_load: Real,
@@ -72,49 +110,51 @@ def _advance_vehicle(
     comp: Real,
     amat: Real,
 ) -> None:
-    """Advance ``roughness.shape[0]`` steps of N wheels in place; see :class:`VehicleStepper`.
+    """Advance ``roughness.shape[0]`` steps of all unknowns in place; see the module docstring.
 
-    Matrix q's weight row r is ``w64[q N_g + r]`` for the lags below ``split[q]`` and
-    ``w32[q N_g + r]`` from there on; wheel j's force history is the ring buffer
-    ``buf[2 N_t j : 2 N_t (j + 1)]`` (the single-wheel layout, doubled so that a
-    window is contiguous).
+    Unknown s's force history is the ring buffer ``buf[2 N_t s : 2 N_t (s + 1)]``
+    (the single-wheel layout, doubled so that a window is contiguous). For the
+    unknowns past the wheels, ``roughness[k, u]`` is a known displacement added to
+    the receiver's (0 for a plain defect) and ``static_load``/``wheel_in`` are unused.
     """
-    n_wheels = fstate.shape[0]
+    n_unknowns = fstate.shape[0]
     n_lags = istate[3]
-    n_rows = istate[4]
+    n_terms = t_lo.size
     b, f, cw, zfree, p, iters = (
         scratch[0], scratch[1], scratch[2], scratch[3], scratch[4], scratch[5],
     )  # fmt: skip
     for k in range(roughness.shape[0]):
         n = istate[_I_STEP] + 1
-        row0 = istate[_I_ROW0] + n
         head = istate[_I_HEAD]
-        # (1)-(2): one weight row per receiver/source pair, the known history of eq. (40).
-        for i in range(n_wheels):
+        # (1)-(2): the weight terms of every receiver/source pair, the history of eq. (40).
+        for i in range(n_unknowns):
             total = 0.0
-            for j in range(n_wheels):
-                q = pair_index[i, j]
-                if q < 0:
-                    amat[i, j] = 0.0
-                    continue
-                r = q * n_rows + (row0 + pair_shift[i, j]) % n_rows
+            for j in range(n_unknowns):
                 base = 2 * n_lags * j + head
                 window = buf[base : base + n_lags - 1]
-                last = split[q]
-                if last >= n_lags:
-                    total += _history_part(w64[r], window, 1, n_lags)
-                else:
-                    total += _history_part(w64[r], window, 1, last)
-                    total += _history_part(w32[r], window, last, n_lags)
-                amat[i, j] = w64[r, 0]
+                a0 = 0.0
+                for ell in range(n_terms):
+                    r = t_row[k, i, j, ell]
+                    if r < 0:
+                        break
+                    c = t_coef[k, i, j, ell]
+                    part = _term_sum(w64, w32, split, d64, r, t_lo[ell], t_hi[ell], window)
+                    total += part if c == 1.0 else c * part
+                    if t_lo[ell] == 0:
+                        w0 = w64[r, 0] if r < w64.shape[0] else d64[r - w64.shape[0], 0]
+                        a0 += w0 if c == 1.0 else c * w0
+                amat[i, j] = a0
             b[i] = total
-        # (3): the wheels (eqs. (38)-(39)) and the coupled contact laws.
-        for i in range(n_wheels):
-            mass = params[i, _P_MASS]
-            if params[i, _P_COUPLING] == 1.0:
+        # (3): the wheels (eqs. (38)-(39)) and every unknown's law, solved together.
+        for i in range(n_unknowns):
+            if i >= n_wheels:
+                zfree[i] = 0.0
+                cw[i] = 0.0
+            elif params[i, _P_COUPLING] == 1.0:
                 zfree[i] = wheel_in[k, i]
                 cw[i] = 0.0
             else:
+                mass = params[i, _P_MASS]
                 zfree[i] = (
                     fstate[i, _F_Z]
                     + fstate[i, _F_V] * dt
@@ -123,34 +163,39 @@ def _advance_vehicle(
                 )  # fmt: skip
                 cw[i] = dt * dt / (6.0 * mass)
             f[i] = zfree[i] - b[i] - roughness[k, i]
-            for j in range(n_wheels):
+            for j in range(n_unknowns):
                 comp[i, j] = amat[i, j]
             comp[i, i] = amat[i, i] + cw[i]
-        _solve_coupled(f, comp, params, p, iters, solve_work)
-        # (4): the new state and the shared ring buffer.
+        _solve_coupled(f, comp, params, p, iters, solve_work, fstate[:, _F_S], dt)
+        # (4): the new state and the ring buffers.
         head = (head - 1) % n_lags
-        for i in range(n_wheels):
+        for i in range(n_unknowns):
             w = amat[i, i] * p[i] + b[i]  # the single-wheel stepper's expression
-            for j in range(n_wheels):
+            for j in range(n_unknowns):
                 if j != i:
                     w += amat[i, j] * p[j]
-            p0 = static_load[k, i]
-            if params[i, _P_COUPLING] == 1.0:
-                z = zfree[i]
-                v = 0.0 if n == 1 else (z - fstate[i, _F_Z]) / dt
-            else:
-                z = zfree[i] - cw[i] * p[i]
-                mass = params[i, _P_MASS]
-                v = fstate[i, _F_V] + dt / mass * (
-                    0.5 * (p0 + fstate[i, _F_P0]) - 0.5 * (p[i] + fstate[i, _F_P])
-                )
             base = 2 * n_lags * i
             buf[base + head] = p[i]
             buf[base + head + n_lags] = p[i]
-            fstate[i, _F_Z] = z
-            fstate[i, _F_V] = v
+            if i < n_wheels:
+                p0 = static_load[k, i]
+                if params[i, _P_COUPLING] == 1.0:
+                    z = zfree[i]
+                    v = 0.0 if n == 1 else (z - fstate[i, _F_Z]) / dt
+                else:
+                    z = zfree[i] - cw[i] * p[i]
+                    mass = params[i, _P_MASS]
+                    v = fstate[i, _F_V] + dt / mass * (
+                        0.5 * (p0 + fstate[i, _F_P0]) - 0.5 * (p[i] + fstate[i, _F_P])
+                    )
+                fstate[i, _F_Z] = z
+                fstate[i, _F_V] = v
+                fstate[i, _F_P0] = p0
+            else:
+                z = math.nan
+                # The law's previous deflection (its rate terms): delta = -(w + known).
+                fstate[i, _F_S] = -(w + roughness[k, i])
             fstate[i, _F_P] = p[i]
-            fstate[i, _F_P0] = p0
             fstate[i, _F_W] = w
             out[k, i, _O_P] = p[i]
             out[k, i, _O_ZW] = z

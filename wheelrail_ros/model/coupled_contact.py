@@ -14,6 +14,7 @@ Gauss-Seidel sweep of exact scalar solves is taken instead.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 
@@ -38,9 +39,59 @@ Real = npt.NDArray[np.float64]
 # --------------------------------------------------------------------------- the coupled solve
 
 
+# Kernel parameters of the laws past the wheels' (columns 8.. of a row of the vehicle
+# stepper's parameters; the first 8 are the single-wheel stepper's layout).
+_P_DAMP, _P_GAP, _P_KGAP, _P_DGAP = 8, 9, 10, 11
+N_PARAMS = 12
+LAW_HERTZ, LAW_LINEAR, LAW_PIECEWISE = 0.0, 1.0, 2.0
+
+
 @_jit
-def _law(delta: float, params: Real) -> tuple[float, float]:
-    """Contact force and its slope at the contact deflection ``delta`` (eq. (4) or linear)."""
+def _piecewise(delta: float, prev: float, params: Real, dt: float) -> tuple[float, float]:
+    """Return force and slope of the piecewise-linear law (``LAW_PIECEWISE``) at ``delta``.
+
+    ``P = P_ref + k (delta - delta_ref) + c (delta - delta_prev) / dt``, and while
+    ``delta > gap`` also ``+ k_gap (delta - gap) + c_gap (delta - delta_prev) / dt``;
+    two-sided (no clipping), for the correction forces of local support defects.
+    """
+    p = (
+        params[_P_PREF]
+        + params[_P_KLIN] * (delta - params[_P_DREF])
+        + params[_P_DAMP] * (delta - prev) / dt
+    )
+    slope = params[_P_KLIN] + params[_P_DAMP] / dt
+    if delta > params[_P_GAP]:
+        p += params[_P_KGAP] * (delta - params[_P_GAP]) + params[_P_DGAP] * (delta - prev) / dt
+        slope += params[_P_KGAP] + params[_P_DGAP] / dt
+    return p, slope
+
+
+@_jit
+def _solve_law(
+    free: float, compliance: float, params: Real, prev: float, dt: float
+) -> tuple[float, int]:
+    """Solve ``P = law(free - compliance P)`` for one unknown of any law: (P, iterations)."""
+    if params[_P_LAW] != LAW_PIECEWISE:
+        return _solve_contact(free, compliance, params)
+    # Affine on each side of the gap: P = alpha + beta delta; take the consistent side.
+    d1 = params[_P_DAMP] / dt
+    alpha = params[_P_PREF] - params[_P_KLIN] * params[_P_DREF] - d1 * prev
+    beta = params[_P_KLIN] + d1
+    delta = (free - compliance * alpha) / (1.0 + compliance * beta)
+    if delta <= params[_P_GAP]:
+        return alpha + beta * delta, 1
+    d2 = params[_P_DGAP] / dt
+    alpha -= params[_P_KGAP] * params[_P_GAP] + d2 * prev
+    beta += params[_P_KGAP] + d2
+    delta = (free - compliance * alpha) / (1.0 + compliance * beta)
+    return alpha + beta * delta, 2
+
+
+@_jit
+def _law(delta: float, params: Real, prev: float = 0.0, dt: float = 1.0) -> tuple[float, float]:
+    """Force and its slope at the deflection ``delta`` (eq. (4), linear, or piecewise)."""
+    if params[_P_LAW] == LAW_PIECEWISE:
+        return _piecewise(delta, prev, params, dt)
     if params[_P_LAW] == 1.0:
         p = params[_P_PREF] + params[_P_KLIN] * (delta - params[_P_DREF])
         if p > 0.0:
@@ -54,11 +105,13 @@ def _law(delta: float, params: Real) -> tuple[float, float]:
 
 
 @_jit
-def _residual(delta: Real, f: Real, comp: Real, params: Real, p: Real, res: Real) -> float:
+def _residual(
+    delta: Real, f: Real, comp: Real, params: Real, p: Real, res: Real, prev: Real, dt: float
+) -> float:
     """``R = delta + C h(delta) - f`` into ``res`` (forces into ``p``); returns max |R|."""
     n = delta.size
     for j in range(n):
-        p[j] = _law(delta[j], params[j])[0]
+        p[j] = _law(delta[j], params[j], prev[j], dt)[0]
     worst = 0.0
     for i in range(n):
         s = delta[i] - f[i]
@@ -98,17 +151,20 @@ def _lin_solve(jac: Real, rhs: Real) -> bool:
 
 
 @_jit
-def _solve_coupled(f: Real, comp: Real, params: Real, p: Real, iters: Real, work: Real) -> None:
+def _solve_coupled(
+    f: Real, comp: Real, params: Real, p: Real, iters: Real, work: Real, prev: Real, dt: float
+) -> None:
     """Solve ``P_i = law_i(f_i - sum_j comp_ij P_j)`` into ``p``, iterations into ``iters``.
 
-    ``work`` is scratch of shape (4 + n, n).
+    ``work`` is scratch of shape (4 + n, n); ``prev`` the previous deflections (the
+    rate terms of ``LAW_PIECEWISE``) and ``dt`` the step.
     """
     n = f.size
     delta, res, trial, step = work[0], work[1], work[2], work[3]
     jac = work[4:]
     coupled = False
     for i in range(n):
-        pi, it = _solve_contact(f[i], comp[i, i], params[i])
+        pi, it = _solve_law(f[i], comp[i, i], params[i], prev[i], dt)
         p[i] = pi
         iters[i] = it
         for j in range(n):
@@ -126,13 +182,13 @@ def _solve_coupled(f: Real, comp: Real, params: Real, p: Real, iters: Real, work
     for i in range(n):
         scale = max(scale, abs(f[i]), abs(delta[i]))
     tol = 1e-14 * scale
-    norm = _residual(delta, f, comp, params, p, res)
+    norm = _residual(delta, f, comp, params, p, res, prev, dt)
     extra = 0
     while norm > tol and extra < MAX_ITERATIONS:
         extra += 1
         for i in range(n):
             for j in range(n):
-                jac[i, j] = comp[i, j] * _law(delta[j], params[j])[1]
+                jac[i, j] = comp[i, j] * _law(delta[j], params[j], prev[j], dt)[1]
             jac[i, i] += 1.0
             step[i] = -res[i]
         accepted = False
@@ -141,7 +197,7 @@ def _solve_coupled(f: Real, comp: Real, params: Real, p: Real, iters: Real, work
             for _ in range(40):
                 for i in range(n):
                     trial[i] = delta[i] + t * step[i]
-                new = _residual(trial, f, comp, params, p, res)
+                new = _residual(trial, f, comp, params, p, res, prev, dt)
                 if new < norm:
                     accepted = True
                     break
@@ -160,15 +216,15 @@ def _solve_coupled(f: Real, comp: Real, params: Real, p: Real, iters: Real, work
             s = f[i]
             for j in range(n):
                 if j != i:
-                    s -= comp[i, j] * _law(delta[j], params[j])[0]
-            pi, _ = _solve_contact(s, comp[i, i], params[i])
+                    s -= comp[i, j] * _law(delta[j], params[j], prev[j], dt)[0]
+            pi, _ = _solve_law(s, comp[i, i], params[i], prev[i], dt)
             delta[i] = s - comp[i, i] * pi
-        new = _residual(delta, f, comp, params, p, res)
+        new = _residual(delta, f, comp, params, p, res, prev, dt)
         if not new < norm:
             norm = new
             break  # at round-off: nothing decreases any more
         norm = new
-    _residual(delta, f, comp, params, p, res)
+    _residual(delta, f, comp, params, p, res, prev, dt)
     for i in range(n):
         iters[i] += extra
 
@@ -205,13 +261,64 @@ def solve_coupled_contact(
     n = f.size
     comp = np.ascontiguousarray(compliance, dtype=float).reshape(n, n)
     loads = [0.0] * n if static_loads is None else list(static_loads)
-    params = np.zeros((n, 8))
+    params = np.zeros((n, N_PARAMS))
     for i, contact in enumerate(contacts):
-        params[i] = _contact_params(contact, loads[i], contact_law, 1.0, "wheel")
+        params[i, :8] = _contact_params(contact, loads[i], contact_law, 1.0, "wheel")
     p = np.zeros(n)
     iters = np.zeros(n)
-    _solve_coupled(f, comp, params, p, iters, np.zeros((4 + n, n)))
+    _solve_coupled(f, comp, params, p, iters, np.zeros((4 + n, n)), np.zeros(n), 1.0)
     return p, iters
+
+
+@dataclasses.dataclass(frozen=True)
+class SourceLaw:
+    """The law of an unknown past the wheels (a local support defect's correction force).
+
+    In terms of the displacement ``w`` at the unknown's receiver (downward) and its
+    step-to-step rate ``(w_n - w_{n-1}) / dt``, the force is::
+
+        P = p_ref - stiffness (w - w_ref) - damping dw/dt
+            - [w < -gap] (gap_stiffness (w + gap) + gap_damping dw/dt)
+
+    two-sided (no clipping). With every gap term 0 it is linear; a gap makes it
+    piecewise linear, switching where ``w = -gap``. The stepper solves it together
+    with the wheels' contact laws (``LAW_PIECEWISE``: the solver's deflection is
+    ``delta = -w``, so ``w < -gap`` is ``delta > gap``).
+
+    Attributes
+    ----------
+    stiffness, damping : float
+        N/m and N s/m.
+    p_ref, w_ref : float
+        The force (N) at ``w = w_ref`` (m), at rest.
+    gap, gap_stiffness, gap_damping : float
+        The switch (m) and what is added beyond it (N/m, N s/m); gap = inf: none.
+    """
+
+    stiffness: float = 0.0
+    damping: float = 0.0
+    p_ref: float = 0.0
+    w_ref: float = 0.0
+    gap: float = math.inf
+    gap_stiffness: float = 0.0
+    gap_damping: float = 0.0
+
+    def params(self) -> Real:
+        """Return the row of kernel parameters (``N_PARAMS`` values)."""
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if not (math.isfinite(value) or (f.name == "gap" and value == math.inf)):
+                raise ValueError(f"SourceLaw.{f.name} must be finite, got {value!r}")
+        row = np.zeros(N_PARAMS)
+        row[_P_LAW] = LAW_PIECEWISE
+        row[_P_PREF] = self.p_ref
+        row[_P_KLIN] = self.stiffness
+        row[_P_DREF] = -self.w_ref
+        row[_P_DAMP] = self.damping
+        row[_P_GAP] = self.gap if self.gap != math.inf else np.finfo(float).max
+        row[_P_KGAP] = self.gap_stiffness
+        row[_P_DGAP] = self.gap_damping
+        return row
 
 
 def _contact_params(

@@ -21,18 +21,18 @@ and drops out of the Jacobian), safeguarded by backtracking and, should that
 stall, by nonlinear Gauss-Seidel sweeps of the scalar solve. When no ``C_ij``
 off the diagonal is non-zero the wheels are solved exactly as single wheels.
 
-Design (see ``docs/multi_wheel.md``). The kernel is organised around *sources*
-(unknown forces whose histories are convolved) and *receivers* (points whose
-displacement enters a constitutive law); here both are the N contact points.
-Per step it (1) fetches, for each receiver/source pair, one weight row, (2) sums
-the histories, (3) solves the unknowns together, (4) pushes the new forces into
-one shared ring buffer. Step (1) is the only place that knows the speed is
-constant and the track periodic: row ``(row0 + n + shift_ij) mod N_g`` of matrix
-``pair_index[i, j]``. A varying speed replaces it by rows evaluated per step
-from the speed-independent Green-function table at the actual past contact
-points; local support defects add K sources/receivers (correction forces at the
-defective sleepers) whose rows come from the same table and whose laws join
-step (3). The ring buffer, history sums and the solve stay as they are.
+Design (see ``docs/multi_wheel.md``). The kernel (:mod:`~._vehicle_kernel`) is
+organised around *unknowns*, each a source (a force whose history is convolved,
+one ring buffer each) and a receiver (a displacement that enters its law); the
+first N are the wheels' contact points. Per step it (1) takes, for each
+receiver/source pair, weight terms from a *row provider* (:mod:`~.green_rows`),
+(2) sums the histories, (3) solves the unknowns together, (4) pushes the new
+forces into the ring buffers. Only the provider knows the speed, the track's
+periodicity or the defects: :class:`~.green_rows.PeriodicRows` for one speed
+(row ``(n + shift_ij) mod N_g`` of matrix ``pair_index[i, j]``),
+:mod:`~.speed_rows` for a speed that changes (the contact position is then an
+input per step), and a defect provider adds K sources/receivers whose laws
+(:class:`~.coupled_contact.SourceLaw`) join step (3).
 
 All displacements and forces are positive downward; ``z_r`` is positive for a
 dip of the rail surface.
@@ -43,13 +43,16 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
+from ._vehicle_inputs import lead_trajectory, step_inputs
 from ._vehicle_kernel import _advance_vehicle
-from .coupled_contact import _contact_params
+from .coupled_contact import N_PARAMS, SourceLaw, _contact_params
 from .excitation import Excitation
+from .green_rows import PRECISIONS, PeriodicRows, stack_row
 from .parameters import Contact, Wheel
 from .stepper import (
     _F_P,
@@ -70,13 +73,12 @@ from .stepper import (
     CONTACT_LAWS,
     COUPLINGS,
     INITIAL_STATES,
-    convolution_weights,
 )
 from .vehicle_green import VehicleGreen
 
 Real = npt.NDArray[np.float64]
 
-PRECISIONS = ("double", "mixed")
+__all__ = ["PRECISIONS", "VehicleStepResult", "VehicleStepper", "VehicleStepperState"]
 
 
 # --------------------------------------------------------------------------- the stepper
@@ -101,6 +103,8 @@ class VehicleStepperState:
     buffer: Real
     istate: npt.NDArray[np.int64]
     fstate: Real
+    positions: Real | None = None
+    speed: float = math.nan
 
 
 def _per_wheel(name: str, value: object, n: int) -> list:
@@ -117,9 +121,11 @@ class VehicleStepper:
 
     Parameters
     ----------
-    green : VehicleGreen
-        The cross Green matrices of the wheel offsets (fix V, dt, the memory and
-        the offsets ``a_i``).
+    green : VehicleGreen or row provider
+        The cross Green matrices of the wheel offsets at one speed (fix V, dt, the
+        memory and the offsets ``a_i``), or a row provider (:mod:`~.green_rows`):
+        :class:`~.speed_rows.SpeedRows` for a speed that changes, or one that adds
+        local support defects. A provider has an ``offsets`` attribute.
     wheels : Wheel or sequence of Wheel
         Mass and static load P0 per wheel (one for all, or one each).
     contacts : Contact or sequence of Contact
@@ -131,27 +137,33 @@ class VehicleStepper:
     contact_law : {"hertz", "linear"}
         Eq. (4) or its linearisation about each wheel's static load.
     start : float
-        Track position of the *leading* contact point at t = 0, m, a multiple of
-        V dt; wheel i is at ``start - a_i``.
+        Track position of the *leading* contact point at t = 0, m; wheel i is at
+        ``start - a_i``. At one speed (a :class:`VehicleGreen`) a multiple of V dt.
     initial : {"rest", "preloaded"}
         ``"rest"``: everything at rest, geometric contact, the loads applied at
         t = 0. ``"preloaded"``: every wheel's force history is its P0 over the
         whole memory, with the static deflections of all wheels together (each
-        wheel sits in the deflection line of the others).
+        wheel sits in the deflection line of the others), as if the vehicle had
+        rolled at ``speed`` for T.
     precision : {"double", "mixed"}
-        ``"double"``: every weight in float64. ``"mixed"``: the weights of each
-        wheel's own matrix from ``tail_float32_after`` on, and those of the cross
-        matrices from lag 1 on, are stored as float32 (the far tail is small and
-        the cross terms are a tenth of the drive-point term): 80 instead of 128 MB
-        for a bogie, the contact force within 0.003 N in 100 kN (measured in
-        ``docs/multi_wheel.md``; 3-5 single-wheel steps per step against 5).
+        With a :class:`VehicleGreen`: ``"double"``, every weight in float64;
+        ``"mixed"``, the weights of each wheel's own matrix from
+        ``tail_float32_after`` on, and those of the cross matrices from lag 1 on,
+        are stored as float32 (80 instead of 128 MB for a bogie, the contact force
+        within 0.003 N in 100 kN, ``docs/multi_wheel.md``). A provider has its own.
     tail_float32_after : float
         With ``"mixed"``: the lag (s) from which a wheel's own weights are float32.
+    speed : float, optional
+        The speed at t = 0 (and before it, for the preloaded history), m/s; with
+        a provider that serves a range of speeds (default: the lowest). A
+        :class:`VehicleGreen` fixes it.
+    laws : sequence of SourceLaw, optional
+        The laws of the provider's unknowns past the wheels (one each).
     """
 
     def __init__(
         self,
-        green: VehicleGreen,
+        green: VehicleGreen | Any,
         wheels: Wheel | Sequence[Wheel],
         contacts: Contact | Sequence[Contact],
         *,
@@ -161,11 +173,9 @@ class VehicleStepper:
         initial: str = "rest",
         precision: str = "double",
         tail_float32_after: float = 0.01,
+        speed: float | None = None,
+        laws: Sequence[SourceLaw] = (),
     ) -> None:
-        if precision not in PRECISIONS:
-            raise ValueError(f"precision must be one of {', '.join(PRECISIONS)}, got {precision!r}")
-        if not (math.isfinite(tail_float32_after) and tail_float32_after >= 0.0):
-            raise ValueError(f"tail_float32_after must be >= 0 s, got {tail_float32_after!r}")
         if coupling not in COUPLINGS:
             raise ValueError(f"coupling must be one of {', '.join(COUPLINGS)}, got {coupling!r}")
         if contact_law not in CONTACT_LAWS:
@@ -174,55 +184,64 @@ class VehicleStepper:
             )
         if initial not in INITIAL_STATES:
             raise ValueError(f"initial must be one of {', '.join(INITIAL_STATES)}, got {initial!r}")
-        s = green.settings
-        self.green = green
-        self.n_wheels = len(green.offsets)
-        self.offsets = np.asarray(green.offsets, dtype=float)
+        if isinstance(green, VehicleGreen):
+            rows: Any = PeriodicRows(green, precision, tail_float32_after)
+            self.green: VehicleGreen | None = green
+            offsets = green.offsets
+        else:
+            rows, self.green, offsets = green, getattr(green, "green", None), green.offsets
+        self.rows = rows
+        self.precision = getattr(rows, "precision", precision)
+        self.n_wheels = len(offsets)
+        self.offsets = np.asarray(offsets, dtype=float)
+        self.n_unknowns = int(rows.n_unknowns)
+        if self.n_unknowns != self.n_wheels + len(laws):
+            raise ValueError(
+                f"the row provider has {self.n_unknowns} unknowns: {self.n_wheels} wheels "
+                f"and {self.n_unknowns - self.n_wheels} more, but {len(laws)} laws were given"
+            )
+        self.laws = tuple(laws)
         self.coupling = coupling
         self.contact_law = contact_law
-        self.speed = s.speed
-        self.dt = s.dt
-        self.step_length = s.speed * s.dt
+        self.dt = float(rows.dt)
+        self.speed_range = tuple(float(v) for v in rows.speed_range)
+        v0 = self.speed_range[0] if speed is None else float(speed)
+        if not (math.isfinite(v0) and self._in_range(np.array([v0])).all()):
+            raise ValueError(
+                f"speed {speed!r} m/s is outside the range {self._range_text()} of the matrices"
+            )
+        self.speed = v0
+        self.step_length = v0 * self.dt
         if not math.isfinite(start):
             raise ValueError(f"start must be a finite position in m, got {start!r}")
-        k = start / self.step_length
-        if abs(k - round(k)) > 1e-6:
-            raise ValueError(
-                f"start {start!r} m must be a multiple of the step V dt = "
-                f"{self.step_length:.6g} m (nearest: {round(k) * self.step_length:.6g} m)"
-            )
+        if isinstance(rows, PeriodicRows):
+            k = start / rows.step_length
+            if abs(k - round(k)) > 1e-6:
+                raise ValueError(
+                    f"start {start!r} m must be a multiple of the step V dt = "
+                    f"{rows.step_length:.6g} m (nearest: {round(k) * rows.step_length:.6g} m)"
+                )
         self.start = float(start)
-        self._start_index = round(k)
-        n_rows, n_lags = green.shape
-        self.precision = precision
-        n_mat = len(green.matrices)
-        if precision == "double":
-            split = np.full(n_mat, n_lags, dtype=np.int64)
-        else:
-            own = min(n_lags, max(1, round(tail_float32_after / s.dt)))
-            split = np.array([own if d == 0.0 else 1 for _, d in green.keys], dtype=np.int64)
-        self._split = split
-        width = int(split.max())
-        self._w64 = np.empty((n_mat * n_rows, width))
-        self._w32 = np.zeros((n_mat * n_rows, n_lags if width < n_lags else 1), np.float32)
-        for q, matrix in enumerate(green.matrices):
-            w = convolution_weights(matrix, s.dt)
-            self._w64[q * n_rows : (q + 1) * n_rows] = w[:, :width]
-            if split[q] < n_lags:
-                self._w32[q * n_rows : (q + 1) * n_rows] = w
-        self._pair_index = np.ascontiguousarray(green.pair_index, dtype=np.int64)
-        self._pair_shift = np.ascontiguousarray(green.pair_shift, dtype=np.int64)
-        n = self.n_wheels
-        self._params = np.zeros((n, 8))
-        self._scratch = np.zeros((6, n))
-        self._solve_work = np.zeros((4 + n, n))
-        self._comp = np.zeros((n, n))
-        self._amat = np.zeros((n, n))
+        n, u = self.n_wheels, self.n_unknowns
+        self._params = np.zeros((u, N_PARAMS))
+        for q, law in enumerate(self.laws):
+            self._params[n + q] = law.params()
+        self._scratch = np.zeros((6, u))
+        self._solve_work = np.zeros((4 + u, u))
+        self._comp = np.zeros((u, u))
+        self._amat = np.zeros((u, u))
         self.wheels: list[Wheel] = _per_wheel("wheels", wheels, n)
         self.contacts: list[Contact] = _per_wheel("contacts", contacts, n)
         self.set_parameters(self.wheels, self.contacts)
         self.initial = initial
         self.reset(initial)
+
+    def _in_range(self, v: Real) -> npt.NDArray[np.bool_]:
+        lo, hi = self.speed_range
+        return (v >= lo * (1.0 - 1e-9)) & (v <= hi * (1.0 + 1e-9))
+
+    def _range_text(self) -> str:
+        return "[{:g}, {:g}] m/s".format(*self.speed_range)
 
     # -- parameters ----------------------------------------------------------------------
     def set_parameters(
@@ -243,7 +262,7 @@ class VehicleStepper:
                 for w, c in zip(new_wheels, new_contacts, strict=True)
             ]
         )
-        self._params[:] = params
+        self._params[:n, : params.shape[1]] = params
         self.wheels, self.contacts = new_wheels, new_contacts
 
     @property
@@ -254,7 +273,7 @@ class VehicleStepper:
     @property
     def linear_stiffness(self) -> Real:
         """The k_H of the linear contact law per wheel, N/m."""
-        return self._params[:, _P_KLIN].copy()
+        return self._params[: self.n_wheels, _P_KLIN].copy()
 
     def hertz_deflection(self, i: int, load: float) -> float:
         """Contact deflection of wheel i's contact law under ``load`` (N), m."""
@@ -263,50 +282,56 @@ class VehicleStepper:
             return float(prm[_P_DREF] + (load - prm[_P_PREF]) / prm[_P_KLIN])
         return (max(load, 0.0) / prm[_P_HERTZ]) ** (2.0 / 3.0)
 
-    def _row(self, i: int, j: int, step: int) -> Real | None:
-        """Return the weights (float64) of pair (i, j) at ``step``; None if dropped."""
-        q = self._pair_index[i, j]
-        if q < 0:
-            return None
-        n_rows, n_lags = self.green.shape
-        r = q * n_rows + (self._start_index + step + self._pair_shift[i, j]) % n_rows
-        last = self._split[q]
-        if last >= n_lags:
-            return self._w64[r]
-        return np.concatenate([self._w64[r, :last], self._w32[r, last:].astype(np.float64)])
+    def _row_sums(self, xs: Real, first: int) -> Real:
+        """``sum_m W_us[m]`` per pair for the steps of ``xs`` (the provider's convention)."""
+        t_row, t_coef, d64 = self.rows.terms(xs, first)
+        r = self.rows
+        out = np.zeros(t_row.shape[:3])
+        for k, i, j in np.ndindex(*out.shape):
+            for ell in range(t_row.shape[3]):
+                row = int(t_row[k, i, j, ell])
+                if row < 0:
+                    break
+                w = stack_row(r.w64, r.w32, r.split, d64, row)
+                out[k, i, j] += t_coef[k, i, j, ell] * w[r.lo[ell] : r.hi[ell]].sum()
+        return out
 
     def reset(self, initial: str | None = None, roughness: npt.ArrayLike = 0.0) -> None:
         """Return to t = 0 in the ``initial`` state (default: the constructor's).
 
         ``roughness``: z_r under each wheel at t = 0 (one value or one per wheel), m;
-        a preloaded wheel sits on it.
+        a preloaded wheel sits on it. The history before t = 0 is at the speed of
+        the constructor.
         """
         initial = initial or self.initial
         if initial not in INITIAL_STATES:
             raise ValueError(f"initial must be one of {', '.join(INITIAL_STATES)}, got {initial!r}")
-        n = self.n_wheels
+        n, u = self.n_wheels, self.n_unknowns
         zr = np.broadcast_to(np.asarray(roughness, dtype=float), (n,))
-        n_rows, n_lags = self.green.shape
+        n_lags = int(self.rows.n_lags)
         p0 = self.static_loads
-        self._buf = np.zeros(n * 2 * n_lags)
-        self._istate = np.array([0, 0, self._start_index % n_rows, n_lags, n_rows], np.int64)
-        self._fstate = np.zeros((n, 7))
-        self._fstate[:, _F_P0] = p0
-        self._fstate[:, _F_S] = math.nan
+        self._buf = np.zeros(u * 2 * n_lags)
+        self._istate = np.array([0, 0, 0, n_lags, 0], np.int64)
+        self._fstate = np.zeros((u, 7))
+        self._fstate[:n, _F_P0] = p0
+        self._fstate[:n, _F_S] = math.nan
+        # The leading contact point before t = 0, at the initial speed: lag m at xs[-1 - m].
+        self._xs = self.start - self.step_length * np.arange(n_lags - 1, -1, -1, dtype=float)
+        self._v = self.speed
         if initial == "preloaded":
-            self._buf[:] = np.repeat(p0, 2 * n_lags)
+            self._buf[: n * 2 * n_lags] = np.repeat(p0, 2 * n_lags)
+            # x_{-N_t} .. x_1: step 0 (now) and step 1 (ahead), each after n_lags positions.
+            ext = self.start - self.step_length * np.arange(n_lags, -2, -1, dtype=float)
+            ext[n_lags] = self.start
+            sums = self._row_sums(ext[:-1], 0), self._row_sums(ext[1:], 1)
+            now, nxt = sums[0][0, :n, :n], sums[1][0, :n, :n]
             for i in range(n):
-                w0 = ahead = 0.0
-                for j in range(n):
-                    now, nxt = self._row(i, j, 0), self._row(i, j, 1)
-                    if now is not None:
-                        w0 += p0[j] * now.sum()
-                        ahead += p0[j] * nxt.sum()
+                w0 = float(now[i] @ p0)
                 self._fstate[i, _F_W] = w0
                 self._fstate[i, _F_P] = p0[i]
                 self._fstate[i, _F_Z] = w0 + self.hertz_deflection(i, p0[i]) + zr[i]
                 # The wheel follows the static deflection line along the bay.
-                self._fstate[i, _F_V] = (ahead - w0) / self.dt
+                self._fstate[i, _F_V] = (float(nxt[i] @ p0) - w0) / self.dt
         self.initial = initial
 
     # -- state ---------------------------------------------------------------------------
@@ -321,38 +346,60 @@ class VehicleStepper:
         return self.n_steps * self.dt
 
     @property
+    def lead_position(self) -> float:
+        """Track position of the leading wheel's contact point, m."""
+        return float(self._xs[-1])
+
+    @property
+    def current_speed(self) -> float:
+        """The speed of the last step, m/s (the initial speed before the first)."""
+        return float(self._v)
+
+    @property
     def position(self) -> Real:
         """Track positions of the wheels' contact points, m."""
-        return self.start + self.n_steps * self.step_length - self.offsets
+        return self.lead_position - self.offsets
 
     @property
     def force(self) -> Real:
         """Contact forces P_i, N (downward on the rail)."""
-        return self._fstate[:, _F_P].copy()
+        return self._fstate[: self.n_wheels, _F_P].copy()
 
     @property
     def wheel_displacement(self) -> Real:
         """Wheel displacements z_w,i, m, downward."""
-        return self._fstate[:, _F_Z].copy()
+        return self._fstate[: self.n_wheels, _F_Z].copy()
 
     @property
     def wheel_velocity(self) -> Real:
         """Wheel velocities, m/s, downward."""
-        return self._fstate[:, _F_V].copy()
+        return self._fstate[: self.n_wheels, _F_V].copy()
 
     @property
     def rail_displacement(self) -> Real:
         """Rail displacements at the contact points w_i, m, downward."""
-        return self._fstate[:, _F_W].copy()
+        return self._fstate[: self.n_wheels, _F_W].copy()
 
     @property
     def in_contact(self) -> npt.NDArray[np.bool_]:
         """Whether each wheel touches the rail (P > 0)."""
-        return self._fstate[:, _F_P] > 0.0
+        return self._fstate[: self.n_wheels, _F_P] > 0.0
+
+    @property
+    def source_force(self) -> Real:
+        """Forces of every unknown (wheels first, then the provider's others), N."""
+        return self._fstate[:, _F_P].copy()
+
+    @property
+    def receiver_displacement(self) -> Real:
+        """Displacements at every unknown's receiver (wheels first), m."""
+        return self._fstate[:, _F_W].copy()
 
     def save_state(self) -> VehicleStepperState:
         """Return a copy of the whole state; :meth:`restore_state` brings it back."""
-        return VehicleStepperState(self._buf.copy(), self._istate.copy(), self._fstate.copy())
+        return VehicleStepperState(
+            self._buf.copy(), self._istate.copy(), self._fstate.copy(), self._xs.copy(), self._v
+        )
 
     def restore_state(self, state: VehicleStepperState) -> None:
         """Return to a state from :meth:`save_state`."""
@@ -361,81 +408,80 @@ class VehicleStepper:
         self._buf[:] = state.buffer
         self._istate[:] = state.istate
         self._fstate[:] = state.fstate
+        if state.positions is not None:
+            self._xs[:] = state.positions
+            self._v = state.speed
 
     # -- stepping ------------------------------------------------------------------------
+    def trajectory(
+        self,
+        n_steps: int,
+        position: npt.ArrayLike | None = None,
+        speed: npt.ArrayLike | None = None,
+    ) -> Real:
+        """Leading contact positions of the next ``n_steps`` steps, m, checked against the range.
+
+        ``position``: given (one per step); ``speed``: the speed at each new time,
+        m/s, integrated by the trapezoidal rule from the present speed; neither:
+        the present speed held. A speed outside the matrices' range is refused.
+        """
+        periodic = self.rows if isinstance(self.rows, PeriodicRows) else None
+        x, v = lead_trajectory(
+            n_steps, self.lead_position, self._v, self.dt, position, speed,
+            None if periodic is None else (self.start, self.n_steps, periodic.step_length),
+        )  # fmt: skip
+        bad = ~self._in_range(v)
+        if bad.any():
+            k = int(np.flatnonzero(bad)[0])
+            raise ValueError(
+                f"the speed {v[k]:.6g} m/s at step {self.n_steps + 1 + k} (t = "
+                f"{(self.n_steps + 1 + k) * self.dt:.6g} s) is outside the range "
+                f"{self._range_text()} of the Green matrices; nothing was advanced"
+            )
+        return x
+
     def positions(self, n_steps: int) -> Real:
-        """Contact positions of the next ``n_steps`` steps, m, shape (n_steps, N)."""
-        lead = self.start + (self.n_steps + 1 + np.arange(n_steps)) * self.step_length
+        """Contact positions of the next ``n_steps`` steps at the present speed, m, (n_steps, N)."""
+        lead = self.trajectory(n_steps)
         return lead[:, None] - self.offsets[None, :]
 
     def _inputs(
         self,
-        n_steps: int,
+        lead: Real,
         roughness: npt.ArrayLike | None,
         excitation: Excitation | None,
         wheel_excitation: Mapping[int, Excitation] | None,
         static_load: npt.ArrayLike | None,
         wheel_displacement: npt.ArrayLike | None,
     ) -> tuple[Real, Real, Real, Real]:
-        n = self.n_wheels
-        shape = (n_steps, n)
-
-        def per_step(name: str, value: npt.ArrayLike) -> Real:
-            arr = np.asarray(value, dtype=float)
-            try:
-                return np.ascontiguousarray(np.broadcast_to(arr, shape))
-            except ValueError:
-                raise ValueError(
-                    f"{name} has shape {arr.shape}; expected ({n_steps}, {n}) (steps, wheels)"
-                ) from None
-
-        if roughness is not None and excitation is not None:
-            raise ValueError("give roughness or excitation, not both")
-        x = self.positions(n_steps)
-        if excitation is not None:
-            zr = np.asarray(excitation(x), dtype=float).reshape(shape)
-        elif roughness is not None:
-            zr = per_step("roughness", roughness)
-        else:
-            zr = np.zeros(shape)
-        if wheel_excitation:
-            zr = zr.copy()
-            for i, exc in wheel_excitation.items():
-                if not 0 <= int(i) < n:
-                    raise ValueError(f"wheel excitation for wheel {i}: there are wheels 0..{n - 1}")
-                zr[:, int(i)] += np.asarray(exc(x[:, int(i)]), dtype=float)
-        p0 = (
-            np.ascontiguousarray(np.broadcast_to(self.static_loads, shape))
-            if static_load is None
-            else per_step("static_load", static_load)
-        )
-        if self.coupling == "displacement":
-            if wheel_displacement is None:
-                raise ValueError("coupling 'displacement' needs wheel_displacement at every step")
-            zw = per_step("wheel_displacement", wheel_displacement)
-        else:
-            if wheel_displacement is not None:
-                raise ValueError("wheel_displacement is an input only in coupling 'displacement'")
-            zw = np.zeros(shape)
-        for name, arr in (("roughness", zr), ("static_load", p0), ("wheel_displacement", zw)):
-            if not np.all(np.isfinite(arr)):
-                k, i = np.argwhere(~np.isfinite(arr))[0]
-                raise ValueError(
-                    f"{name} is not finite at step {k}, wheel {i} ({arr[k, i]!r}); "
-                    "nothing was advanced"
-                )
-        if np.any(p0 < 0.0):
-            raise ValueError("static_load must be >= 0 N (downward); nothing was advanced")
-        return x, np.ascontiguousarray(zr), p0, zw
-
-    def _run(self, zr: Real, p0: Real, zw: Real) -> Real:
-        out = np.empty((zr.shape[0], self.n_wheels, 5))
-        _advance_vehicle(
-            self._w64, self._w32, self._split, self._pair_index, self._pair_shift, self._buf,
-            self._istate,
-            self._fstate, self._params, self.dt, zr, p0, zw, out, self._scratch,
-            self._solve_work, self._comp, self._amat,
+        return step_inputs(
+            lead, self.offsets, self.static_loads, self.coupling, roughness, excitation,
+            wheel_excitation, static_load, wheel_displacement,
         )  # fmt: skip
+
+    def _run(self, lead: Real, zr: Real, p0: Real, zw: Real) -> Real:
+        n_steps, n, u = lead.size, self.n_wheels, self.n_unknowns
+        out = np.empty((n_steps, u, 5))
+        n_lags = int(self.rows.n_lags)
+        chunk = max(1, int(self.rows.max_chunk))
+        if u > n:  # the unknowns past the wheels: no wheel inputs
+            zr = np.concatenate([zr, np.zeros((n_steps, u - n))], axis=1)
+            p0 = np.concatenate([p0, np.zeros((n_steps, u - n))], axis=1)
+            zw = np.concatenate([zw, np.zeros((n_steps, u - n))], axis=1)
+        r = self.rows
+        for lo in range(0, n_steps, chunk):
+            hi = min(n_steps, lo + chunk)
+            xs = np.concatenate([self._xs, lead[lo:hi]])
+            t_row, t_coef, d64 = r.terms(xs, self.n_steps + 1)
+            _advance_vehicle(
+                r.w64, r.w32, r.split, d64, t_row, t_coef, r.lo, r.hi, self._buf,
+                self._istate, self._fstate, self._params, n, self.dt,
+                np.ascontiguousarray(zr[lo:hi]), np.ascontiguousarray(p0[lo:hi]),
+                np.ascontiguousarray(zw[lo:hi]), out[lo:hi], self._scratch, self._solve_work,
+                self._comp, self._amat,
+            )  # fmt: skip
+            self._v = float((xs[-1] - xs[-2]) / self.dt)
+            self._xs = xs[-n_lags:].copy()
         return out
 
     def step(
@@ -444,6 +490,8 @@ class VehicleStepper:
         *,
         static_load: npt.ArrayLike | None = None,
         wheel_displacement: npt.ArrayLike | None = None,
+        position: float | None = None,
+        speed: float | None = None,
     ) -> VehicleStepResult:
         """Advance one time step dt; inputs are one value for all wheels or one per wheel.
 
@@ -455,21 +503,27 @@ class VehicleStepper:
             P0_i at the new time, N (coupling "wheel"; default the wheels').
         wheel_displacement : float or array_like, optional
             z_w,i at the new time, m (required for coupling "displacement").
+        position, speed : float, optional
+            The leading contact point (m) or the speed (m/s) at the new time
+            (:meth:`trajectory`); default: the present speed held.
         """
         n = self.n_wheels
 
         def row(value: npt.ArrayLike | None) -> Real | None:
             return None if value is None else np.broadcast_to(np.asarray(value, float), (n,))
 
+        lead = self.trajectory(
+            1, None if position is None else [position], None if speed is None else [speed]
+        )
         _, zr, p0, zw = self._inputs(
-            1, row(roughness)[None, :], None, None,
+            lead, row(roughness)[None, :], None, None,
             None if static_load is None else row(static_load)[None, :],
             None if wheel_displacement is None else row(wheel_displacement)[None, :],
         )  # fmt: skip
-        out = self._run(zr, p0, zw)[0]
-        p = out[:, _O_P].copy()
+        out = self._run(lead, zr, p0, zw)[0]
+        p = out[:n, _O_P].copy()
         return VehicleStepResult(
-            self.time, self.position, p, out[:, _O_ZW].copy(), out[:, _O_W].copy(), p > 0.0
+            self.time, self.position, p, out[:n, _O_ZW].copy(), out[:n, _O_W].copy(), p > 0.0
         )
 
     def advance(
@@ -481,6 +535,8 @@ class VehicleStepper:
         wheel_excitation: Mapping[int, Excitation] | None = None,
         static_load: npt.ArrayLike | None = None,
         wheel_displacement: npt.ArrayLike | None = None,
+        position: npt.ArrayLike | None = None,
+        speed: npt.ArrayLike | None = None,
     ) -> dict[str, Real]:
         """Advance several steps; inputs are per step and per wheel, shape (n_steps, N).
 
@@ -497,15 +553,23 @@ class VehicleStepper:
             contact position along the track and added to its z_r only.
         static_load, wheel_displacement : array_like, optional
             P0 (N) or z_w (m) per step and wheel.
+        position, speed : array_like, shape (n_steps,), optional
+            The leading contact point (m) or the speed (m/s) at each new time
+            (:meth:`trajectory`); default: the present speed held.
 
         Returns
         -------
         dict of ndarray, shape (n_steps, N)
             ``position``, ``roughness``, ``force``, ``wheel_displacement``,
-            ``rail_displacement``, ``iterations``; and ``time``, shape (n_steps,).
+            ``rail_displacement``, ``iterations``; ``time`` and ``speed``, shape
+            (n_steps,); with unknowns past the wheels also ``source_force`` and
+            ``receiver_displacement``, shape (n_steps, U).
         """
         if n_steps is None:
-            given = [v for v in (roughness, static_load, wheel_displacement) if v is not None]
+            given = [
+                v for v in (roughness, static_load, wheel_displacement, position, speed)
+                if v is not None
+            ]  # fmt: skip
             if not given:
                 raise ValueError("give n_steps or per-step input arrays")
             n_steps = np.shape(given[0])[0] if np.ndim(given[0]) else 1
@@ -513,16 +577,24 @@ class VehicleStepper:
             raise ValueError(f"n_steps must be a whole number >= 0, got {n_steps!r}")
         n_steps = int(n_steps)
         first = self.n_steps + 1
+        x_prev = self.lead_position
+        lead = self.trajectory(n_steps, position, speed)
         x, zr, p0, zw = self._inputs(
-            n_steps, roughness, excitation, wheel_excitation, static_load, wheel_displacement
+            lead, roughness, excitation, wheel_excitation, static_load, wheel_displacement
         )
-        out = self._run(zr, p0, zw)
-        return {
+        out = self._run(lead, zr, p0, zw)
+        n = self.n_wheels
+        result = {
             "time": (first + np.arange(n_steps)) * self.dt,
             "position": x,
+            "speed": np.diff(np.concatenate(([x_prev], lead))) / self.dt,
             "roughness": zr,
-            "force": out[:, :, _O_P],
-            "wheel_displacement": out[:, :, _O_ZW],
-            "rail_displacement": out[:, :, _O_W],
-            "iterations": out[:, :, _O_ITER],
+            "force": out[:, :n, _O_P],
+            "wheel_displacement": out[:, :n, _O_ZW],
+            "rail_displacement": out[:, :n, _O_W],
+            "iterations": out[:, :n, _O_ITER],
         }
+        if self.n_unknowns > n:
+            result["source_force"] = out[:, :, _O_P]
+            result["receiver_displacement"] = out[:, :, _O_W]
+        return result
