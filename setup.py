@@ -72,7 +72,7 @@ setup(
         *(
             ('share/' + package_name + '/fmu/' + model, glob('fmu/' + model + '/*.c')
              + glob('fmu/' + model + '/*.in'))
-            for model in ('track', 'vehicle')
+            for model in ('track', 'vehicle', 'bogie')
         ),
         # `pip install .` puts console scripts in <prefix>/bin only, but
         # `ros2 run` looks in <prefix>/lib/<package>: this launcher fills that

@@ -73,8 +73,10 @@ def _configure(p: argparse.ArgumentParser) -> None:
                    help="memory T of the cached matrix, s (0.1; as simulate --memory)")  # fmt: skip
     p.add_argument("--duration", type=positive_float, default=None, metavar="S",
                    help="simulated time, s (default 0.12)")  # fmt: skip
-    p.add_argument("--vehicle", metavar="FILE.yaml", default=None,
-                   help="quarter-vehicle YAML (a vehicle: mapping; default preset)")  # fmt: skip
+    p.add_argument("--vehicle", metavar="quarter|bogie|FILE.yaml", default=None,
+                   help="the vehicle: the quarter-vehicle preset (default), the bogie preset "
+                        "(two wheels 2.5 m apart on the two-wheel track), or a YAML file with a "
+                        "vehicle: or bogie: mapping")  # fmt: skip
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
     p.set_defaults(handler=_run_cosim)
@@ -88,7 +90,8 @@ def _add_cosim(subparsers: Subparsers) -> None:
     _configure(p)
 
 
-def _matrix(args: argparse.Namespace):  # noqa: ANN202
+def matrix(args: argparse.Namespace):  # noqa: ANN201
+    """Return the single-wheel Green matrix of ``--green`` or the cached default one."""
     from ..model import green_matrix, parameters
 
     track = parameters.preset("uic60").track
@@ -103,8 +106,8 @@ def _matrix(args: argparse.Namespace):  # noqa: ANN202
                             fmax=2872.0, df=2.0, nodes=16)  # fmt: skip
     settings = matrix_settings(ns, track.sleeper.spacing)
     with progress_bar(args.quiet or args.json, "green matrix") as progress:
-        matrix, _ = green_matrix.cached_green_matrix(track, settings, progress=progress)
-    return matrix
+        green, _ = green_matrix.cached_green_matrix(track, settings, progress=progress)
+    return green
 
 
 def _guard_duration(duration: float, dt: float) -> None:
@@ -114,29 +117,38 @@ def _guard_duration(duration: float, dt: float) -> None:
     check_run(duration, dt)
 
 
+def check_steps(steps: Sequence[float], dt: float, duration: float) -> float:
+    """Refuse steps that are not whole multiples of dt and a duration shorter than a step."""
+    for h in steps:
+        q = h / dt
+        if abs(q - round(q)) > 1e-9 * max(round(q), 1) or round(q) < 1:
+            raise CLIError(f"--step {h!r} s must be a whole multiple of dt = {dt!r} s")
+    _guard_duration(duration, dt)
+    if duration < max(steps):
+        raise CLIError(f"--duration {duration!r} s is shorter than a step {max(steps)!r} s")
+    return duration
+
+
 def _finite_or_none(value: float | None) -> float | None:
     return None if value is None or not math.isfinite(value) else float(value)
 
 
 def _run_cosim(args: argparse.Namespace) -> int:
     from ..model import coupling, parameters
+    from ..model.bogie import Bogie, load_any_vehicle
     from ..model.excitation import Indentation
-    from ..model.vehicle import load_vehicle
 
-    vehicle = load_vehicle(args.vehicle)
+    vehicle = load_any_vehicle(args.vehicle)
+    if isinstance(vehicle, Bogie):
+        from ._cosim_bogie import run_bogie
+
+        return run_bogie(args, vehicle)
     steps = args.step or [1e-4]
     if args.green is None:  # the cached matrix has dt = 25 us: refuse before computing it
         _guard_duration(0.12 if args.duration is None else args.duration, 25e-6)
-    green = _matrix(args)
+    green = matrix(args)
     dt = green.settings.dt
-    for h in steps:
-        q = h / dt
-        if abs(q - round(q)) > 1e-9 * max(round(q), 1) or round(q) < 1:
-            raise CLIError(f"--step {h!r} s must be a whole multiple of dt = {dt!r} s")
-    duration = 0.12 if args.duration is None else args.duration
-    _guard_duration(duration, dt)
-    if duration < max(steps):
-        raise CLIError(f"--duration {duration!r} s is shorter than a step {max(steps)!r} s")
+    duration = check_steps(steps, dt, 0.12 if args.duration is None else args.duration)
     contact = parameters.preset("uic60").contact
     excitation = None
     if args.case == "flat":
@@ -169,6 +181,18 @@ def _run_cosim(args: argparse.Namespace) -> int:
     else:
         runs = [coupling.cosimulate(green, vehicle, duration, h, **kwargs) for h in steps]
     elapsed = time.perf_counter() - start
+    return report(args, "quarter", green.settings.speed, dt, duration, vehicle.static_load,
+                  reference, runs, elapsed)  # fmt: skip
+
+
+def report(
+    args: argparse.Namespace, kind: str, speed: float, dt: float, duration: float,
+    static_load: float, reference: Any, runs: list, elapsed: float,
+    extra: dict[str, Any] | None = None,
+) -> int:  # fmt: skip
+    """Print the runs against the reference: the table, or one JSON object with ``--json``."""
+    from ..model import coupling
+
     rows = []
     for run in runs:
         row = run.summary()
@@ -182,22 +206,24 @@ def _run_cosim(args: argparse.Namespace) -> int:
     if args.json:
         print_json({
             "case": args.case,
+            "vehicle": kind,
             "coupling": args.coupling,
             "order": args.order,
             "fmi": bool(args.fmi),
-            "speed_m_s": green.settings.speed,
+            "speed_m_s": speed,
             "dt_s": dt,
             "duration_s": duration,
-            "static_load_N": vehicle.static_load,
+            "static_load_N": static_load,
             "reference": {"max_force_N": float(reference.force.max()),
                           "min_force_N": float(reference.force.min())},
+            **(extra or {}),
             "stable_error_threshold": coupling.STABLE_ERROR,
             "runs": rows,
             "elapsed_s": elapsed,
         })  # fmt: skip
         return 0
-    print(f"case {args.case}, coupling {args.coupling}, order {args.order}, "
-          f"{'FMI' if args.fmi else 'in-process'}; V = {green.settings.speed:g} m/s, "
+    print(f"{kind} vehicle, case {args.case}, coupling {args.coupling}, order {args.order}, "
+          f"{'FMI' if args.fmi else 'in-process'}; V = {speed:g} m/s, "
           f"dt = {dt:g} s, {duration:g} s; reference P = {reference.force.min() / 1e3:.2f} .. "
           f"{reference.force.max() / 1e3:.2f} kN")  # fmt: skip
     print(f"stable: bounded and max |P-P_ref|/P0 < {coupling.STABLE_ERROR:g}")

@@ -80,7 +80,8 @@ MIXED_TAIL_AFTER_S = 0.01  # lags from 10 ms on are stored as float32 with preci
 VEHICLE_MODEL_IDENTIFIER = "QuarterVehicle"
 VEHICLE_COUPLINGS = {"displacement": 0, "wheel": 1}
 # Per FMU: the model's folder fmu/<model>/ holds model.c, config.h.in and the templates.
-_MODELS = {MODEL_IDENTIFIER: "track", VEHICLE_MODEL_IDENTIFIER: "vehicle"}
+_MODELS = {MODEL_IDENTIFIER: "track", VEHICLE_MODEL_IDENTIFIER: "vehicle",
+           "BogieVehicle": "bogie"}  # fmi/bogie.py builds the bogie (h-bogie)
 _GLUE_HEADERS = ("model.h", "cosimulation.h")
 
 

@@ -86,9 +86,15 @@ class QuarterVehicle:
 
 def load_vehicle(path: str | Path | None = None) -> QuarterVehicle:
     """Read vehicle parameters from YAML (``vehicle:`` mapping); None: the default file."""
+    values, where = read_section(path, "vehicle", "quarter_vehicle")
+    return build_checked(QuarterVehicle, values, where, "vehicle")
+
+
+def read_section(path: str | Path | None, section: str, preset: str) -> tuple[dict, str]:
+    """Return a YAML file's ``section:`` mapping (None: the packaged ``preset``) and its name."""
     if path is None:
-        text = resources.files("wheelrail_ros.model").joinpath("presets", "quarter_vehicle.yaml")
-        data, where = yaml.safe_load(text.read_text()), "preset quarter_vehicle"
+        text = resources.files("wheelrail_ros.model").joinpath("presets", f"{preset}.yaml")
+        data, where = yaml.safe_load(text.read_text()), f"preset {preset}"
     else:
         where = str(path)
         try:
@@ -97,15 +103,20 @@ def load_vehicle(path: str | Path | None = None) -> QuarterVehicle:
             raise ParameterError(f"{where}: cannot read: {exc.strerror}") from None
         except yaml.YAMLError as exc:
             raise ParameterError(f"{where}: not valid YAML: {exc}") from None
-    values = (data or {}).get("vehicle") if isinstance(data, dict) else None
+    values = (data or {}).get(section) if isinstance(data, dict) else None
     if not isinstance(values, dict):
-        raise ParameterError(f"{where}: expected a 'vehicle:' mapping")
-    names = {f.name for f in dataclasses.fields(QuarterVehicle)}
-    unknown = sorted(set(values) - names)
+        raise ParameterError(f"{where}: expected a '{section}:' mapping")
+    return values, where
+
+
+def build_checked(cls: type, values: dict, where: str, section: str):  # noqa: ANN201
+    """Return ``cls(**values)``, unknown fields and bad values refused with ``where`` named."""
+    names = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(str(k) for k in set(values) - names)
     if unknown:
-        raise ParameterError(f"{where}: unknown vehicle field(s) {', '.join(unknown)}")
+        raise ParameterError(f"{where}: unknown {section} field(s) {', '.join(unknown)}")
     try:
-        return QuarterVehicle(**values)
+        return cls(**values)
     except ParameterError as exc:
         raise ParameterError(f"{where}: {exc}") from None
 
@@ -156,9 +167,13 @@ def hold_propagator(
     vehicle: QuarterVehicle, h: float, wheel_inside: bool = False
 ) -> HoldPropagator:
     """Discretise the vehicle over ``h`` seconds with the inputs held (matrix exponential)."""
+    return hold(*_system(vehicle, wheel_inside), h)
+
+
+def hold(a: Real, b: Real, h: float) -> HoldPropagator:
+    """Exact zero-order hold of ``x' = A x + B u`` over ``h``: expm([[A, B], [0, 0]] h)."""
     if not (math.isfinite(h) and h > 0.0):
         raise ValueError(f"the step must be finite and > 0 s, got {h!r}")
-    a, b = _system(vehicle, wheel_inside)
     n, m = b.shape
     big = np.zeros((n + m, n + m))
     big[:n, :n] = a

@@ -1,0 +1,306 @@
+"""FMI co-simulation of the bogie on the two-wheel track: the bogie FMU and its master.
+
+:func:`build_bogie_fmu` builds ``BogieVehicle.fmu`` (FMI 2.0 CS, ``fmu/bogie/model.c``
+behind the common glue in ``fmu/src``): the bogie of :mod:`wheelrail_ros.model.bogie`,
+integrated exactly over each ``fmi2DoStep`` with its inputs held.
+
+:func:`cosimulate_bogie_fmi` runs :func:`wheelrail_ros.model.bogie_coupling.run_master`
+(the very loop of the in-process co-simulation) with FMU-backed subsystems: the bogie
+FMU, and the two-wheel track FMU (``wheelrail fmu --wheels 0,L``, variables
+``wheel_<i>.*``) or, with ``track="python"``, the in-process 2-wheel stepper. Per wheel:
+
+- wheel-inside coupling: the track's ``wheel_<i>.wheel_displacement_out``,
+  ``wheel_<i>.wheel_velocity`` -> the bogie's ``wheel_<i>.wheel_displacement_in``,
+  ``wheel_<i>.wheel_velocity_in`` (held); the bogie's ``wheel_<i>.wheel_load`` -> the
+  track's ``wheel_<i>.static_load`` (held);
+- displacement coupling: the track's ``wheel_<i>.contact_force`` -> the bogie's
+  ``wheel_<i>.contact_force`` (held); the bogie's ``wheel_<i>.wheel_displacement`` -> the
+  track's ``wheel_<i>.wheel_displacement`` with its slope by
+  ``fmi2SetRealInputDerivatives``.
+
+A rail irregularity goes to the track FMU as one profile CSV sampled at every contact
+position of both wheels (the union of the two grids, so the FMU's interpolation
+returns the very values the in-process stepper sees).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+import uuid
+from pathlib import Path
+
+import numpy as np
+
+from .. import __version__
+from ..model.bogie import Bogie
+from ..model.bogie_coupling import (
+    BogieCosimResult,
+    StepperTrack,
+    SubsystemError,
+    _check,
+    run_master,
+)
+from ..model.coupling import DEFAULT_CONTACT, MAX_FORCE_RATIO, MAX_SEPARATION, _steps
+from ..model.excitation import Excitation
+from ..model.parameters import Contact, Wheel
+from ..model.vehicle_green import VehicleGreen
+from . import build as fmu_build
+from .master import _Slave
+
+BOGIE_MODEL_IDENTIFIER = "BogieVehicle"
+BOGIE_COUPLINGS = {"displacement": 0, "wheel": 1}
+TRACKS = ("fmu", "python")
+_PARAMETERS = ("frame_mass", "frame_pitch_inertia", "wheelbase", "unsprung_mass", "stiffness",
+               "damping", "body_load", "gravity")  # fmt: skip
+
+
+def build_bogie_fmu(
+    output_path: str | os.PathLike[str], bogie: Bogie | None = None, *,
+    coupling: str = "wheel",
+) -> Path:  # fmt: skip
+    """Build ``BogieVehicle.fmu`` (FMI 2.0 CS) with ``bogie``'s parameters as start values.
+
+    ``coupling`` is the start value of the ``coupling`` parameter ("wheel" for the
+    wheels inside the track, or "displacement"); both can be chosen at run time.
+    Raises ValueError for bad arguments and FMUBuildError (a RuntimeError) for
+    compiler problems.
+    """
+    if coupling not in BOGIE_COUPLINGS:
+        raise ValueError(f"coupling must be one of {', '.join(BOGIE_COUPLINGS)}, got {coupling!r}")
+    bogie = bogie or Bogie()
+    output = Path(output_path)
+    if not output.parent.is_dir():
+        raise ValueError(f"cannot write {output}: no such directory {output.parent}")
+    src_root = fmu_build.fmu_source_dir()
+    files = [src_root / "bogie" / "model.c"]
+    files += [src_root / "src" / n for n in fmu_build._c_sources(2)[1:] + fmu_build._GLUE_HEADERS]
+    identity = {
+        "format": f"{BOGIE_MODEL_IDENTIFIER}/1",
+        "version": __version__,
+        "bogie": [getattr(bogie, name) for name in _PARAMETERS],
+        "coupling": coupling,
+        "sources": [hashlib.sha256(p.read_bytes()).hexdigest() for p in files],
+    }
+    hash_ = hashlib.sha256(json.dumps(identity, sort_keys=True).encode()).hexdigest()
+    values = {name.upper(): fmu_build._num(getattr(bogie, name)) for name in _PARAMETERS}
+    values.update({
+        "GUID": "{" + str(uuid.UUID(hash_[:32])) + "}",
+        "VERSION": __version__,
+        "STATIC_LOAD": fmu_build._num(bogie.static_load),
+        "COUPLING": str(BOGIE_COUPLINGS[coupling]),
+        "WHEEL_INSIDE": fmu_build._bool(coupling == "wheel"),
+        "MAX_CONTACT_FORCE": fmu_build._num(fmu_build.MAX_CONTACT_FORCE),
+        "MAX_DISPLACEMENT": fmu_build._num(fmu_build.MAX_DISPLACEMENT),
+        "MAX_WHEEL_VELOCITY": fmu_build._num(fmu_build.MAX_WHEEL_VELOCITY),
+    })  # fmt: skip
+    fmu_build._build(BOGIE_MODEL_IDENTIFIER, 2, values, {}, output)
+    return output
+
+
+def _wheel(i: int, name: str) -> str:
+    return f"wheel_{i}.{name}"
+
+
+class FMUBogie:
+    """The bogie side of the master on a ``BogieVehicle`` FMU."""
+
+    def __init__(self, slave: _Slave, bogie: Bogie, coupling: str, z_u0: np.ndarray) -> None:
+        self.slave = slave
+        slave.set(coupling=BOGIE_COUPLINGS[coupling], initial_displacement_0=z_u0[0],
+                  initial_displacement_1=z_u0[1],
+                  **{name: getattr(bogie, name) for name in _PARAMETERS})  # fmt: skip
+        slave.fmu.enterInitializationMode()
+        slave.fmu.exitInitializationMode()
+
+    def set_wheels(self, z_u, v_u) -> None:  # noqa: ANN001
+        """See :class:`~wheelrail_ros.model.bogie_coupling.Vehicle`."""
+        for i in range(2):
+            self.slave.set(**{_wheel(i, "wheel_displacement_in"): z_u[i],
+                              _wheel(i, "wheel_velocity_in"): v_u[i]})  # fmt: skip
+
+    def set_forces(self, force) -> None:  # noqa: ANN001
+        """See :class:`~wheelrail_ros.model.bogie_coupling.Vehicle`."""
+        self.slave.set(**{_wheel(i, "contact_force"): force[i] for i in range(2)})
+
+    def step(self, t: float, h: float) -> None:
+        """See :class:`~wheelrail_ros.model.bogie_coupling.Vehicle`."""
+        self.slave.fmu.doStep(t, h)
+
+    def loads(self) -> np.ndarray:
+        """See :class:`~wheelrail_ros.model.bogie_coupling.Vehicle`."""
+        return np.array(self.slave.get(_wheel(0, "wheel_load"), _wheel(1, "wheel_load")))
+
+    def wheels(self) -> tuple[np.ndarray, np.ndarray]:
+        """See :class:`~wheelrail_ros.model.bogie_coupling.Vehicle`."""
+        z = self.slave.get(*(_wheel(i, "wheel_displacement") for i in range(2)))
+        v = self.slave.get(*(_wheel(i, "wheel_velocity") for i in range(2)))
+        return np.array(z), np.array(v)
+
+    def frame(self) -> np.ndarray:
+        """See :class:`~wheelrail_ros.model.bogie_coupling.Vehicle`."""
+        return np.array(self.slave.get("frame_displacement", "frame_velocity", "frame_pitch",
+                                       "frame_pitch_rate"))  # fmt: skip
+
+
+class FMUTrack:
+    """The track side of the master on a two-wheel ``WheelRailTrack`` FMU."""
+
+    def __init__(self, slave: _Slave, bogie: Bogie, contact: Contact, wheel_inside: bool,
+                 profile: str, excitation: Excitation | None) -> None:  # fmt: skip
+        self.slave, self.excitation = slave, excitation
+        names = slave.vr
+        if _wheel(1, "contact_force") not in names or _wheel(2, "contact_force") in names:
+            raise ValueError("the track FMU is not built for two wheels (wheelrail fmu --wheels "
+                             f"0,{bogie.wheelbase:g})")  # fmt: skip
+        offsets = [self._constant(_wheel(i, "offset")) for i in range(2)]
+        if offsets[0] is not None and abs(offsets[1] - bogie.wheelbase) > 1e-9:
+            raise ValueError(f"the track FMU's wheels are {offsets[1]:g} m apart, the bogie's "
+                             f"wheelbase is {bogie.wheelbase:g} m")  # fmt: skip
+        per_wheel = {}
+        for i in range(2):
+            per_wheel[_wheel(i, "wheel_mass")] = bogie.unsprung_mass
+            per_wheel[_wheel(i, "hertz_constant")] = contact.hertz_constant
+            per_wheel[_wheel(i, "linear_stiffness")] = contact.linear_stiffness or 0.0
+        slave.set(coupling=0 if wheel_inside else 1, initial_state=1, contact_law=0,
+                  start_position=0.0, profile_file=profile, **per_wheel)  # fmt: skip
+        slave.fmu.enterInitializationMode()
+        for i in range(2):
+            slave.set(**{_wheel(i, "static_load"): bogie.static_load,
+                         _wheel(i, "irregularity"): 0.0,
+                         _wheel(i, "wheel_displacement"): 0.0})  # fmt: skip
+        slave.fmu.exitInitializationMode()
+
+    def _constant(self, name: str) -> float | None:
+        return self.slave.get(name)[0] if name in self.slave.vr else None
+
+    def outputs(self) -> dict[str, np.ndarray]:
+        """See :class:`~wheelrail_ros.model.bogie_coupling.Track`."""
+        """See :class:`~wheelrail_ros.model.bogie_coupling.Vehicle`."""
+        keys = {"force": "contact_force", "wheel_displacement": "wheel_displacement_out",
+                "wheel_velocity": "wheel_velocity",
+                "rail_displacement": "rail_displacement"}  # fmt: skip
+        return {k: np.array(self.slave.get(_wheel(0, v), _wheel(1, v))) for k, v in keys.items()}
+
+    def advance(self, sub, h, *, loads=None, wheel_displacement=None, slope=None):  # noqa: ANN001, ANN201
+        """See :class:`~wheelrail_ros.model.bogie_coupling.Track`."""
+        """See :class:`~wheelrail_ros.model.bogie_coupling.Vehicle`."""
+        from fmpy.fmi1 import FMICallException
+
+        s = self.slave
+        t = s.fmu_time
+        for i in range(2):
+            if loads is not None:
+                s.set(**{_wheel(i, "static_load"): loads[i]})
+            else:
+                s.set(**{_wheel(i, "wheel_displacement"): wheel_displacement[i]})
+                s.slope(_wheel(i, "wheel_displacement"), slope[i])
+        try:
+            s.fmu.doStep(t, h)
+        except FMICallException:
+            # the track FMU applies the library's divergence criteria: its reason is ours
+            said = [m.split(" at t = ")[0] for m in s.messages if "diverged" in m]
+            raise SubsystemError(said[0] if said else "track FMU error: "
+                                  + "; ".join(s.messages)) from None
+        s.fmu_time = t + h
+        out = self.outputs()
+        x = np.array(s.get(_wheel(0, "position"), _wheel(1, "position")))
+        zr = np.zeros(2) if self.excitation is None else np.asarray(self.excitation(x), float)
+        lost = any(bool(s.fmu.getBoolean([s.vr[_wheel(i, "contact_loss")]])[0]) for i in range(2))
+        return lost, out["rail_displacement"] + zr - out["wheel_displacement"]
+
+
+def write_bogie_profile(path: str | os.PathLike[str], excitation: Excitation, step_length: float,
+                        n_points: int, wheelbase: float) -> None:  # fmt: skip
+    """Sample ``excitation`` at every contact position of both wheels as one profile CSV.
+
+    The leading wheel is at ``k V dt``, the trailing one ``wheelbase`` behind:
+    the union of both grids (sorted, duplicates within 1 nm merged).
+    """
+    k = np.arange(-1, n_points + 2) * step_length
+    x = np.unique(np.round(np.concatenate([k, k - wheelbase]), 12))
+    z = np.asarray(excitation(x), dtype=float)
+    with open(path, "w") as fh:
+        fh.write("x_m,z_r_m\n")
+        fh.writelines(f"{a!r},{b!r}\n" for a, b in zip(x.tolist(), z.tolist(), strict=True))
+
+
+def cosimulate_bogie_fmi(
+    green: VehicleGreen,
+    bogie: Bogie,
+    duration: float,
+    step: float,
+    *,
+    coupling: str = "wheel",
+    order: str = "jacobi",
+    excitation: Excitation | None = None,
+    contact: Contact = DEFAULT_CONTACT,
+    track: str = "fmu",
+    track_fmu: str | os.PathLike[str] | None = None,
+    vehicle_fmu: str | os.PathLike[str] | None = None,
+    max_force_ratio: float = MAX_FORCE_RATIO,
+    max_separation: float = MAX_SEPARATION,
+) -> BogieCosimResult:
+    """:func:`~wheelrail_ros.model.bogie_coupling.cosimulate_bogie` with the bogie FMU.
+
+    ``track="fmu"``: against the two-wheel track FMU (``track_fmu``, or built from
+    ``green`` in a temporary folder); ``track="python"``: against the in-process
+    2-wheel stepper (the bogie FMU alone under test). ``vehicle_fmu``: a prebuilt
+    ``BogieVehicle.fmu`` (else built). The parameters are set on the FMUs from
+    ``bogie`` and ``contact`` in any case.
+    """
+    from fmpy import extract
+    from fmpy.fmi1 import FMICallException
+
+    _check(coupling, order)
+    if track not in TRACKS:
+        raise ValueError(f"track must be one of {', '.join(TRACKS)}, got {track!r}")
+    dt = green.settings.dt
+    n, sub = _steps(duration, dt, step)
+    h = sub * dt
+    wheel_inside = coupling == "wheel"
+    slaves: list[_Slave] = []
+    with tempfile.TemporaryDirectory(prefix="wheelrail-bogie-") as tmp:
+        tmp_path = Path(tmp)
+        if vehicle_fmu is None:
+            vehicle_fmu = build_bogie_fmu(tmp_path / "BogieVehicle.fmu", bogie)
+        try:
+            if track == "python":
+                track_side = StepperTrack(green, bogie, contact, wheel_inside, excitation)
+            else:
+                if track_fmu is None:
+                    track_fmu = fmu_build.build_fmu(
+                        green, tmp_path / "WheelRailTrack.fmu",
+                        wheel=Wheel(bogie.unsprung_mass, bogie.static_load),
+                        contact=contact,
+                    )  # fmt: skip
+                profile = ""
+                if excitation is not None:
+                    profile = str(tmp_path / "profile.csv")
+                    write_bogie_profile(profile, excitation, green.settings.speed * dt, n * sub,
+                                        bogie.wheelbase)  # fmt: skip
+                slaves.append(_Slave(extract(str(track_fmu), unzipdir=str(tmp_path / "t")),
+                                     "track"))  # fmt: skip
+                slaves[-1].fmu_time = 0.0
+                track_side = FMUTrack(slaves[-1], bogie, contact, wheel_inside, profile,
+                                      excitation)  # fmt: skip
+            z_u0 = track_side.outputs()["wheel_displacement"]
+            slaves.append(_Slave(extract(str(vehicle_fmu), unzipdir=str(tmp_path / "v")),
+                                 "bogie"))  # fmt: skip
+            vehicle = FMUBogie(slaves[-1], bogie, coupling, z_u0)
+            return run_master(
+                track_side, vehicle, bogie, n, sub, h, coupling=coupling, order=order,
+                max_force_ratio=max_force_ratio, max_separation=max_separation,
+            )  # fmt: skip
+        except FMICallException as exc:
+            messages = "; ".join(m for s in slaves for m in s.messages) or str(exc)
+            raise RuntimeError(f"FMU error: {messages}") from None
+        finally:
+            for s in slaves:
+                s.close()
+
+
+__all__ = ["BOGIE_MODEL_IDENTIFIER", "FMUBogie", "FMUTrack", "build_bogie_fmu",
+           "cosimulate_bogie_fmi", "write_bogie_profile"]  # fmt: skip
