@@ -386,3 +386,72 @@ def test_solve_contact_root_is_exact():
             assert it <= st.MAX_ITERATIONS
     assert st._solve_contact(0.0, 1e-9, params) == (0.0, 0)
     assert st._solve_contact(-1e-6, 1e-9, params) == (0.0, 0)
+
+
+# ------------------------------------------------------------------ (k) weight representations
+
+
+def test_shaped16_representation(cheap):
+    from wheelrail_ros.model import _history as hist
+
+    w = st.convolution_weights(cheap.rail, CHEAP.dt)
+    rows = hist.weight_rows(w, "shaped16", CHEAP.dt)
+    head = hist.shaped16_head(CHEAP.dt, w.shape[1])
+    assert head == 32 and rows.body.dtype == np.int16
+    wh = rows.weights()
+    assert np.array_equal(wh[:, :head], w[:, :head])  # the head is exact
+    assert np.abs(rows.body).max() <= 32767 and np.all(np.log2(rows.scale) % 1 == 0)
+    # Per weight, the rounding is at most a few units of the row's scale...
+    err = wh - w
+    assert np.all(np.abs(err[:, head:-2]) <= 2.0 * rows.scale[:, None])
+    # ...but the error feedback cancels it against any force history that is constant or
+    # linear in time: the static deflection (row sums) and a ramp are exact to round-off.
+    ramp = np.arange(w.shape[1], dtype=float)
+    for history in (np.ones(w.shape[1]), 1.0 + 1e-3 * ramp):
+        exact = w @ history
+        assert np.abs(wh @ history - exact).max() <= 1e-13 * np.abs(exact).max()
+    # What the representation sums is what it stands for, over any lag range.
+    window = 1e5 + 1e3 * np.random.default_rng(1).standard_normal(2 * w.shape[1])
+    for rep, split in (("shaped16", 1), ("exact", 1), ("mixed", 20)):
+        r = hist.weight_rows(w, rep, CHEAP.dt, split)
+        dense = r.weights()
+        for row in (0, 7, 249):
+            for lo, hi in ((0, w.shape[1]), (1, 30), (20, 40), (100, 499), (495, 501)):
+                got = hist.history_range(*r.arrays, row, lo, hi, window)
+                m = np.arange(max(lo, 1), hi)
+                want = np.dot(dense[row, m], window[m - 1])
+                assert got == pytest.approx(want, rel=1e-13, abs=1e-25)
+        # The exact representation's sum is the old one (stepper._history).
+        full = hist.history_range(*r.arrays, 3, 0, w.shape[1], window)
+        if rep == "exact":
+            assert full == pytest.approx(st._history(w[3], window), rel=1e-14)
+
+
+def test_shaped16_force_close_to_exact(cheap, model):
+    # A 1.5 mm x 120 mm flat: an impact with loss of contact, the hardest case for a
+    # representation whose error follows the force's second difference.
+    bump = flat(1.5e-3, length=0.12)
+    for initial in ("rest", "preloaded"):
+        runs = {
+            rep: make(cheap, model, initial=initial, weights=rep, sleeper=True).advance(
+                1500, excitation=bump
+            )
+            for rep in ("exact", "shaped16")
+        }
+        exact, shaped = runs["exact"], runs["shaped16"]
+        assert exact["force"].max() > 3e5 and exact["force"].min() == 0.0
+        err = np.abs(shaped["force"] - exact["force"]).max() / exact["force"].max()
+        # The error follows the force's second difference per step, so it grows with dt:
+        # 4.6e-6 (rest) and 4.9e-6 (preloaded) of the peak at this matrix's dt = 0.1 ms,
+        # 2.1e-7 at the default 25 us (bench/run_all.py measures that one).
+        assert err < 1e-5, (initial, err)
+        s_err = np.abs(shaped["sleeper_displacement"] - exact["sleeper_displacement"]).max()
+        assert s_err < 1e-5 * np.abs(exact["sleeper_displacement"]).max()
+
+
+def test_weights_option_refused_by_name(cheap, model):
+    with pytest.raises(ValueError, match="weights must be one of"):
+        make(cheap, model, weights="int8")
+    with pytest.raises(ValueError, match="tail_float32_after"):
+        make(cheap, model, weights="mixed")
+    assert make(cheap, model, tail_float32_after=0.01).weights == "mixed"

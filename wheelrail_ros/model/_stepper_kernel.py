@@ -13,24 +13,8 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-try:  # numba compiles the step loop; without it the same code runs as Python.
-    from numba import njit as _njit
-
-    def _jit(func):  # noqa: ANN001, ANN202
-        return _njit(cache=True, nogil=True)(func)
-
-    def _jit_sum(func):  # noqa: ANN001, ANN202
-        # Reassociation lets the history sum vectorise; nothing else is relaxed.
-        return _njit(cache=True, nogil=True, fastmath={"reassoc", "contract"})(func)
-
-    HAVE_NUMBA = True
-except ImportError:  # pragma: no cover - exercised only without numba
-
-    def _jit(func):  # noqa: ANN001, ANN202
-        return func
-
-    _jit_sum = _jit
-    HAVE_NUMBA = False
+from ._history import HAVE_NUMBA, _jit, _jit_sum, history_range  # noqa: F401 - re-exported
+from ._history import history as _history  # noqa: F401 - the old name
 
 Real = npt.NDArray[np.float64]
 
@@ -82,49 +66,10 @@ def _solve_contact(free: float, compliance: float, params: Real) -> tuple[float,
     return ch * delta * math.sqrt(delta), it
 
 
-@_jit_sum
-def _history(weights: Real, window: Real) -> float:
-    """``sum_{m>=1} weights[m] window[m-1]``: the known part of eq. (40)."""
-    total = 0.0
-    for m in range(1, weights.size):
-        total += weights[m] * window[m - 1]
-    return total
-
-
-@_jit_sum
-def _history_split(head: Real, tail: npt.NDArray[np.float32], window: Real) -> float:
-    """:func:`_history` with the weights split into a float64 head and a float32 tail."""
-    split = head.size - 1
-    tail_total = 0.0
-    for j in range(tail.size):
-        tail_total += np.float64(tail[j]) * window[split + j]
-    return _history(head, window) + tail_total
-
-
-@_jit_sum
-def _history2(
-    head: Real, tail: npt.NDArray[np.float32], sleeper: Real, window: Real
-) -> tuple[float, float]:
-    """:func:`_history` for the rail and the sleeper weights in one pass over the window."""
-    total_rail = 0.0
-    total_sleeper = 0.0
-    for m in range(1, head.size):
-        p = window[m - 1]
-        total_rail += head[m] * p
-        total_sleeper += sleeper[m] * p
-    split = head.size
-    for j in range(tail.size):
-        p = window[split + j - 1]
-        total_rail += np.float64(tail[j]) * p
-        total_sleeper += sleeper[split + j] * p
-    return total_rail, total_sleeper
-
-
 @_jit
 def _advance(
-    rail_w: Real,
-    rail_tail: npt.NDArray[np.float32],
-    sleeper_w: Real,
+    rail: tuple,
+    sleeper: tuple,
     buf: Real,
     istate: npt.NDArray[np.int64],
     fstate: Real,
@@ -135,9 +80,15 @@ def _advance(
     wheel_in: Real,
     out: Real,
 ) -> None:
-    """Advance ``roughness.size`` steps in place; see :class:`Stepper`."""
-    n_rows = rail_w.shape[0]
-    n_lags = rail_w.shape[1] + rail_tail.shape[1]
+    """Advance ``roughness.size`` steps in place; see :class:`Stepper`.
+
+    ``rail`` and ``sleeper`` are the :attr:`~._history.WeightRows.arrays` of the
+    rail and sleeper weights (any representation).
+    """
+    rail_head, rail_body, rail_scale, rail_tail, rail_last, rail_split = rail
+    sl_head, sl_body, sl_scale, sl_tail, sl_last, sl_split = sleeper
+    n_rows = rail_head.shape[0]
+    n_lags = buf.size // 2
     mass = params[_P_MASS]
     displacement = params[_P_COUPLING] == 1.0
     with_sleeper = params[_P_SLEEPER] == 1.0
@@ -146,14 +97,19 @@ def _advance(
         n = istate[_I_STEP] + 1
         row = (istate[_I_ROW0] + n) % n_rows
         head = istate[_I_HEAD]
-        # History of eq. (40): buf[head + m - 1] holds P_{n-m}, contiguous. This loop
-        # streams one matrix row per step and is bound by memory bandwidth.
+        # History of eq. (40): buf[head + m - 1] holds P_{n-m}, contiguous. This sum
+        # streams one weight row per step (8.8 kB in "shaped16", 32 kB exact).
         window = buf[head : head + n_lags - 1]  # window[m - 1] = P_{n-m}, m >= 1
+        b = history_range(
+            rail_head, rail_body, rail_scale, rail_tail, rail_last, rail_split,
+            row, 0, n_lags, window,
+        )  # fmt: skip
+        bs = 0.0
         if with_sleeper:
-            b, bs = _history2(rail_w[row], rail_tail[row], sleeper_w[row], window)
-        else:
-            b, bs = _history_split(rail_w[row], rail_tail[row], window), 0.0
-        a = rail_w[row, 0]
+            bs = history_range(
+                sl_head, sl_body, sl_scale, sl_tail, sl_last, sl_split, row, 0, n_lags, window
+            )
+        a = rail_head[row, 0]
         p_prev = fstate[_F_P]
         p0 = static_load[k]
         if displacement:
@@ -184,7 +140,7 @@ def _advance(
         fstate[_F_P] = p
         fstate[_F_P0] = p0
         fstate[_F_W] = w
-        fstate[_F_S] = sleeper_w[row, 0] * p + bs if with_sleeper else math.nan
+        fstate[_F_S] = sl_head[row, 0] * p + bs if with_sleeper else math.nan
         out[k, _O_P] = p
         out[k, _O_ZW] = z
         out[k, _O_W] = w

@@ -28,6 +28,7 @@ import math
 import numpy as np
 import numpy.typing as npt
 
+from ._history import REPRESENTATIONS, WeightRows, weight_rows
 from ._stepper_kernel import (  # noqa: F401 - layouts re-used by the N-wheel stepper
     _F_P,
     _F_P0,
@@ -56,8 +57,6 @@ from ._stepper_kernel import (  # noqa: F401 - layouts re-used by the N-wheel st
     Real,
     _advance,
     _history,
-    _history2,
-    _history_split,
     _jit,
     _jit_sum,
     _solve_contact,
@@ -156,10 +155,16 @@ class Stepper:
         Also convolve the sleeper matrix for the displacement of the sleeper
         nearest the contact point (NaN otherwise); it costs about a third more
         per step.
+    weights : {"shaped16", "exact", "mixed"}
+        How the convolution weights are held (:mod:`._history`). ``"shaped16"``
+        (default): the lags below 3.2 ms and the last two in float64, the others
+        16-bit with second-order error feedback, the contact force within a few
+        1e-7 of the exact weights at a quarter of the bytes per step. ``"exact"``:
+        every weight float64. ``"mixed"``: float64 up to ``tail_float32_after``,
+        float32 after (the FMU's ``precision="mixed"``).
     tail_float32_after : float, optional
-        Round the rail weights of lags from this time on (s) to float32 values,
-        as the FMU built with ``precision="mixed"`` stores them
-        (:func:`round_tail`); None keeps every weight exact.
+        The lag time (s) from which ``"mixed"`` stores float32; giving it implies
+        ``weights="mixed"`` (:func:`round_tail` gives the same doubles).
     """
 
     def __init__(
@@ -173,6 +178,7 @@ class Stepper:
         start: float = 0.0,
         initial: str = "rest",
         sleeper: bool = False,
+        weights: str = "exact",
         tail_float32_after: float | None = None,
     ) -> None:
         if coupling not in COUPLINGS:
@@ -204,23 +210,33 @@ class Stepper:
             )
         self.start = float(start)
         self._start_index = round(k)
-        rail_w = convolution_weights(green.rail, s.dt)
-        split = rail_w.shape[1]
+        if weights not in REPRESENTATIONS:
+            raise ValueError(
+                f"weights must be one of {', '.join(REPRESENTATIONS)}, got {weights!r}"
+            )
+        split = 1
         if tail_float32_after is not None:
-            rail_w = round_tail(rail_w, s.dt, tail_float32_after)
-            split = min(rail_w.shape[1], max(1, round(tail_float32_after / s.dt)))
-        # The float32 tail is stored as float32: a row to stream per step shrinks.
-        self._rail_w = np.ascontiguousarray(rail_w[:, :split])
-        self._rail_tail = np.ascontiguousarray(rail_w[:, split:], dtype=np.float32)
-        self._row_sums = rail_w.sum(axis=1)
-        del rail_w
+            if not (math.isfinite(tail_float32_after) and tail_float32_after >= 0.0):
+                raise ValueError(
+                    f"tail_float32_after must be a time >= 0 s, got {tail_float32_after!r}"
+                )
+            weights = "mixed"
+            split = round(tail_float32_after / s.dt)
+        elif weights == "mixed":
+            raise ValueError('weights="mixed" needs tail_float32_after (s)')
+        self.weights = weights
         self.tail_float32_after = tail_float32_after
-        # Without the sleeper output its weights are never read: skip the 32 MB.
-        self._sleeper_w = (
-            convolution_weights(green.sleeper, s.dt)
-            if self.sleeper
-            else np.zeros((1, green.sleeper.shape[1]))
+        self.rail_rows: WeightRows = weight_rows(
+            convolution_weights(green.rail, s.dt), weights, s.dt, split
         )
+        self._row_sums = self.rail_rows.row_sums()
+        # Without the sleeper output its weights are never read: skip the 32 MB.
+        self.sleeper_rows: WeightRows = (
+            weight_rows(convolution_weights(green.sleeper, s.dt), weights, s.dt, split)
+            if self.sleeper
+            else weight_rows(np.zeros((1, green.sleeper.shape[1])), "exact", s.dt)
+        )
+        self._sleeper_sums = self.sleeper_rows.row_sums() if self.sleeper else None
         self._one = (np.zeros(1), np.zeros(1), np.zeros(1), np.zeros((1, 5)))
         self._params = np.zeros(8)
         self.set_parameters(wheel, contact)
@@ -282,7 +298,7 @@ class Stepper:
             # Wheel velocity: it follows the static deflection line along the bay.
             ahead = p0 * self._row_sums[(row + 1) % n_rows]
             self._fstate[_F_W] = w0
-            self._fstate[_F_S] = p0 * self._sleeper_w[row].sum() if self.sleeper else math.nan
+            self._fstate[_F_S] = p0 * self._sleeper_sums[row] if self.sleeper else math.nan
             self._fstate[_F_P] = p0
             self._fstate[_F_Z] = w0 + self.hertz_deflection(p0) + roughness
             self._fstate[_F_V] = (ahead - w0) / self.dt
@@ -393,7 +409,7 @@ class Stepper:
         zr1, p01, zw1, out = self._one
         zr1[0], p01[0], zw1[0] = roughness, p0, zw
         _advance(
-            self._rail_w, self._rail_tail, self._sleeper_w, self._buf, self._istate, self._fstate,
+            self.rail_rows.arrays, self.sleeper_rows.arrays, self._buf, self._istate, self._fstate,
             self._params, self.dt, zr1, p01, zw1, out,
         )  # fmt: skip
         p = float(out[0, _O_P])
@@ -488,7 +504,7 @@ class Stepper:
         out = np.empty((n_steps, 5))
         first = self.n_steps + 1
         _advance(
-            self._rail_w, self._rail_tail, self._sleeper_w, self._buf, self._istate, self._fstate,
+            self.rail_rows.arrays, self.sleeper_rows.arrays, self._buf, self._istate, self._fstate,
             self._params, self.dt, zr, p0, zw, out,
         )  # fmt: skip
         return {
