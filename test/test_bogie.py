@@ -238,6 +238,36 @@ def test_fmi_master_with_the_bogie_fmu_equals_in_process(green, bogie_fmu, coupl
     np.testing.assert_allclose(b.frame_pitch, a.frame_pitch, rtol=0, atol=1e-12)
 
 
+@pytest.fixture(scope="module")
+def track_fmu(green, tmp_path_factory):
+    from wheelrail_ros.fmi.build import build_fmu
+
+    return build_fmu(green, tmp_path_factory.mktemp("track") / "WheelRailTrack.fmu",
+                     wheel=parameters.Wheel(BOGIE.unsprung_mass, P0))  # fmt: skip
+
+
+@pytest.mark.parametrize("coupling,order", [("wheel", "jacobi"), ("displacement", "gauss-seidel")])
+def test_fmi_bogie_on_the_two_wheel_track_fmu(green, bogie_fmu, track_fmu, coupling, order):
+    """Both FMUs (fmpy) against the in-process run, and the same divergence."""
+    from wheelrail_ros.fmi.bogie import cosimulate_bogie_fmi
+
+    kw = dict(coupling=coupling, order=order, excitation=DIP)
+    a = bc.cosimulate_bogie(green, BOGIE, 0.03, 4e-4, **kw)
+    b = cosimulate_bogie_fmi(green, BOGIE, 0.03, 4e-4, track_fmu=track_fmu,
+                             vehicle_fmu=bogie_fmu, **kw)  # fmt: skip
+    assert a.stable and b.stable and a.force.max() > 1.5 * P0
+    assert np.max(np.abs(a.force - b.force)) < 1e-9 * P0
+    np.testing.assert_allclose(b.rail_displacement, a.rail_displacement, rtol=0, atol=1e-13)
+    if coupling == "displacement":
+        kw["order"] = "jacobi"
+        bad = bc.cosimulate_bogie(green, BOGIE, DURATION, 4e-3, **kw)
+        badf = cosimulate_bogie_fmi(green, BOGIE, DURATION, 4e-3, track_fmu=track_fmu,
+                                    vehicle_fmu=bogie_fmu, **kw)  # fmt: skip
+        assert not bad.stable and not badf.stable
+        assert badf.diverged_at_s == pytest.approx(bad.diverged_at_s)
+        assert "gap" in bad.reason and "gap" in badf.reason
+
+
 # ------------------------------------------------------------------ wheelrail cosim --vehicle bogie
 
 
@@ -270,3 +300,12 @@ def test_cli_bogie_json(single, tmp_path):
         assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr
     r = _cosim(tmp_path, "--vehicle", str(tmp_path / "none.yaml"))
     assert r.returncode == 2 and "cannot read" in r.stderr
+
+
+def test_cli_bogie_fmi_text(single, tmp_path):
+    path = tmp_path / "cheap.npz"
+    single.save(path)
+    r = _cosim(tmp_path, "--vehicle", "bogie", "--green", str(path), "--fmi", "--coupling",
+               "wheel", "--step", "1e-3", "--duration", "0.02", "-q")  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    assert "bogie vehicle" in r.stdout and "FMI" in r.stdout and r.stdout.count(" yes") == 1

@@ -52,11 +52,13 @@ enum {
     VR_GRAVITY = 27,
     VR_INITIAL_DISPLACEMENT_0 = 28,
     VR_INITIAL_DISPLACEMENT_1 = 29,
+    VR_INITIAL_VELOCITY_0 = 30,
+    VR_INITIAL_VELOCITY_1 = 31,
     VR_COUPLING = 40,              /* enumeration parameter */
     VR_WHEEL_INSIDE = 51           /* the same as a Boolean (coupling == 1) */
 };
 
-#define BG_NP 10 /* real parameters */
+#define BG_NP 12 /* real parameters */
 #define BG_MAX 11 /* augmented system size: 8 states + 3 inputs (coupling 0) */
 
 /* Everything that changes, without pointers: the FMU state is these bytes. */
@@ -77,7 +79,7 @@ struct Model {
     BGState s;
 };
 
-enum { P_MF, P_J, P_L, P_MU, P_K, P_C, P_Q, P_G, P_Z0, P_Z1 };
+enum { P_MF, P_J, P_L, P_MU, P_K, P_C, P_Q, P_G, P_Z0, P_Z1, P_V0, P_V1 };
 
 /* ------------------------------------------------------------------ matrix exponential */
 
@@ -172,7 +174,7 @@ void model_reset(Model *m) {
     const double defaults[BG_NP] = {
         BG_DEFAULT_FRAME_MASS, BG_DEFAULT_FRAME_PITCH_INERTIA, BG_DEFAULT_WHEELBASE,
         BG_DEFAULT_UNSPRUNG_MASS, BG_DEFAULT_STIFFNESS, BG_DEFAULT_DAMPING,
-        BG_DEFAULT_BODY_LOAD, BG_DEFAULT_GRAVITY, 0.0, 0.0};
+        BG_DEFAULT_BODY_LOAD, BG_DEFAULT_GRAVITY, 0.0, 0.0, 0.0, 0.0};
     m->s.mode = MODE_INSTANTIATED;
     m->s.start_time = m->s.time = 0.0;
     memcpy(m->s.p, defaults, sizeof defaults);
@@ -207,15 +209,19 @@ Status model_setup(Model *m, double start_time) {
 
 static const char *const PARAMETER_NAMES[BG_NP] = {
     "frame_mass", "frame_pitch_inertia", "wheelbase", "unsprung_mass", "stiffness", "damping",
-    "body_load", "gravity", "initial_displacement_0", "initial_displacement_1"};
+    "body_load", "gravity", "initial_displacement_0", "initial_displacement_1",
+    "initial_velocity_0", "initial_velocity_1"};
 
-/* The static equilibrium at rest with the wheels at z0, z1: the frame sits on both. */
+/* The static equilibrium with the wheels at z0, z1: the frame sits on both, at rest; in
+ * coupling 0 the wheels move with the track's initial velocities v0, v1 (a preloaded wheel
+ * follows the static deflection line along the bay). */
 static void static_state(Model *m) {
     double z0 = m->s.p[P_Z0], z1 = m->s.p[P_Z1];
     memset(m->s.x, 0, sizeof m->s.x);
     m->s.x[0] = 0.5 * (z0 + z1);
     m->s.x[2] = (z0 - z1) / m->s.p[P_L];
-    if (m->s.coupling == 0) m->s.x[4] = z0, m->s.x[6] = z1;
+    if (m->s.coupling == 0)
+        m->s.x[4] = z0, m->s.x[5] = m->s.p[P_V0], m->s.x[6] = z1, m->s.x[7] = m->s.p[P_V1];
 }
 
 Status model_exit_initialization(Model *m) {

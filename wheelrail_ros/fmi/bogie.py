@@ -107,10 +107,13 @@ def _wheel(i: int, name: str) -> str:
 class FMUBogie:
     """The bogie side of the master on a ``BogieVehicle`` FMU."""
 
-    def __init__(self, slave: _Slave, bogie: Bogie, coupling: str, z_u0: np.ndarray) -> None:
+    def __init__(self, slave: _Slave, bogie: Bogie, coupling: str, z_u0: np.ndarray,
+                 v_u0: np.ndarray | None = None) -> None:  # fmt: skip
         self.slave = slave
+        v_u0 = np.zeros(2) if v_u0 is None else v_u0
         slave.set(coupling=BOGIE_COUPLINGS[coupling], initial_displacement_0=z_u0[0],
-                  initial_displacement_1=z_u0[1],
+                  initial_displacement_1=z_u0[1], initial_velocity_0=v_u0[0],
+                  initial_velocity_1=v_u0[1],
                   **{name: getattr(bogie, name) for name in _PARAMETERS})  # fmt: skip
         slave.fmu.enterInitializationMode()
         slave.fmu.exitInitializationMode()
@@ -286,10 +289,11 @@ def cosimulate_bogie_fmi(
                 slaves[-1].fmu_time = 0.0
                 track_side = FMUTrack(slaves[-1], bogie, contact, wheel_inside, profile,
                                       excitation)  # fmt: skip
-            z_u0 = track_side.outputs()["wheel_displacement"]
+            start = track_side.outputs()
             slaves.append(_Slave(extract(str(vehicle_fmu), unzipdir=str(tmp_path / "v")),
                                  "bogie"))  # fmt: skip
-            vehicle = FMUBogie(slaves[-1], bogie, coupling, z_u0)
+            vehicle = FMUBogie(slaves[-1], bogie, coupling, start["wheel_displacement"],
+                               start["wheel_velocity"])  # fmt: skip
             return run_master(
                 track_side, vehicle, bogie, n, sub, h, coupling=coupling, order=order,
                 max_force_ratio=max_force_ratio, max_separation=max_separation,

@@ -215,14 +215,21 @@ def bogie_hold_propagator(bogie: Bogie, h: float, wheel_inside: bool = False) ->
 
 
 def static_state(
-    bogie: Bogie, wheel_displacement: npt.ArrayLike, wheel_inside: bool = False
+    bogie: Bogie,
+    wheel_displacement: npt.ArrayLike,
+    wheel_inside: bool = False,
+    wheel_velocity: npt.ArrayLike = 0.0,
 ) -> Real:
-    """Return the equilibrium at rest with the wheels at ``wheel_displacement`` (m, 2 values).
+    """Return the static state with the wheels at ``wheel_displacement`` (m, 2 values).
 
-    The frame sits on both wheels: ``z_b`` their mean, ``theta = (z_u,0 - z_u,1) / L``.
+    The frame sits on both wheels at rest: ``z_b`` their mean, ``theta = (z_u,0 - z_u,1) /
+    L``. With the wheels in the state (displacement coupling) they move at
+    ``wheel_velocity``: a preloaded track's wheels follow the static deflection line
+    along the bay, and a vehicle started at rest on them would jolt the contact.
     """
     z = np.asarray(wheel_displacement, dtype=float).reshape(N_WHEELS)
+    v = np.broadcast_to(np.asarray(wheel_velocity, dtype=float), (N_WHEELS,))
     frame = np.array([0.5 * (z[0] + z[1]), 0.0, (z[0] - z[1]) / bogie.wheelbase, 0.0])
     if wheel_inside:
         return frame
-    return np.concatenate([frame, [z[0], 0.0, z[1], 0.0]])
+    return np.concatenate([frame, [z[0], v[0], z[1], v[1]]])

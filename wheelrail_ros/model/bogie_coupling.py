@@ -160,10 +160,12 @@ class StepperTrack:
 class PythonBogie:
     """The in-process bogie: exact hold over each communication step."""
 
-    def __init__(self, bogie: Bogie, h: float, wheel_inside: bool, z_u0: Real) -> None:
+    def __init__(
+        self, bogie: Bogie, h: float, wheel_inside: bool, z_u0: Real, v_u0: Real | float = 0.0
+    ) -> None:
         self.bogie, self.wheel_inside = bogie, wheel_inside
         self.prop = bogie_hold_propagator(bogie, h, wheel_inside)
-        self.x = static_state(bogie, z_u0, wheel_inside)
+        self.x = static_state(bogie, z_u0, wheel_inside, v_u0)
         self.u = np.zeros(5 if wheel_inside else 3)
         self.u[0] = 1.0
         if not wheel_inside:
@@ -299,7 +301,8 @@ def cosimulate_bogie(
     n, sub = _steps(duration, dt, step)
     wheel_inside = coupling == "wheel"
     track = StepperTrack(green, bogie, contact, wheel_inside, excitation, wheel_excitation)
-    vehicle = PythonBogie(bogie, sub * dt, wheel_inside, track.stepper.wheel_displacement)
+    vehicle = PythonBogie(bogie, sub * dt, wheel_inside, track.stepper.wheel_displacement,
+                          track.stepper.wheel_velocity)  # fmt: skip
     return run_master(
         track, vehicle, bogie, n, sub, sub * dt, coupling=coupling, order=order,
         max_force_ratio=max_force_ratio, max_separation=max_separation,
