@@ -9,6 +9,10 @@
     green_matrix_file: ""
     # track preset (uic60, uic60-inhibitive-pad) or a YAML file (read-only)
     track: "uic60"
+    # offsets of the wheels behind the leading wheel, m (first 0.0, increasing, at most 16);
+    # more than one: the wheels are coupled through the rail and every topic is per wheel
+    # under wheel_<i>/ (write each as a double: [0.0, 2.5]) (read-only)
+    wheel_offsets: [0.0]
     # wheel speed V, m/s; must equal the matrix file's (0: take the file's) (read-only)
     speed: 24.0
     # time step, s; must equal the matrix file's (0: take the file's) (read-only)
@@ -45,6 +49,13 @@
     position_tolerance: 0.001
     # lockstep: a request further ahead of the simulated time than this, s, is rejected
     max_lockstep_advance: 10.0
+    # lockstep, wheel coupling: the stamped message(s) of each wheel that complete a step:
+    # any (the first of wheel_position, static_load_stamped), wheel_position,
+    # static_load_stamped, or both (read-only)
+    lockstep_trigger: "any"
+    # lockstep: a step still missing a wheel's message after this many s of wall time is
+    # dropped, logged and counted (0: wait for ever)
+    lockstep_timeout: 10.0
     # period of /diagnostics, s (read-only)
     diagnostics_period: 1.0
     # hardware_id of the /diagnostics status

@@ -1,7 +1,7 @@
 """Launch one track_node: config/track.yaml, overridden by the launch arguments given.
 
     ros2 launch wheelrail_ros track.launch.py [stepping_mode:=timer|lockstep]
-        [coupling:=wheel|displacement] [speed:=24.0] [static_load:=100000.0]
+        [coupling:=wheel|displacement] [wheel_offsets:="[0.0, 2.5]"] [speed:=24.0] [static_load:=100000.0]
         [green_matrix_file:=FILE] [irregularity_profile:=FILE] [namespace:=NS]
         [node_name:=track_node] [params_file:=FILE] [use_sim_time:=false]
 
@@ -23,6 +23,8 @@ from launch import LaunchDescription
 PARAMETER_ARGUMENTS = {
     "stepping_mode": "timer (real time or /clock) or lockstep (driven by stamped requests)",
     "coupling": "wheel (the wheel mass inside the track) or displacement (z_w is an input)",
+    "wheel_offsets": "wheels behind the leading one, m, e.g. [0.0, 2.5]: topics per wheel "
+    "under wheel_<i>/",
     "speed": "wheel speed V, m/s; must equal the Green matrix's (0: take the file's)",
     "static_load": "static wheel load P0, N (an integer is fine)",
     "green_matrix_file": "Green matrix .npz from `wheelrail precompute` (default: the cache)",

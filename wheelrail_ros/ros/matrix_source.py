@@ -8,18 +8,22 @@ computed, or recomputed and why; its log records go to the node's log.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import zipfile
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 from ..model import cache
 from ..model.green_matrix import (
     GreenMatrix,
+    GreenMatrixFileError,
     GreenMatrixSettings,
     cached_green_matrix,
     load_green_matrix,
 )
+from ..model.vehicle_green import VehicleGreen, cached_vehicle_green, load_vehicle_green
 from .runtime import StartupError
 
 
@@ -30,15 +34,51 @@ def green_matrix_for(p: dict[str, Any], track: Any, log: Any) -> GreenMatrix:
     return _cached(p, track, log)
 
 
-def _load_file(p: dict[str, Any], track: Any, log: Any) -> GreenMatrix:
+def vehicle_green_for(
+    p: dict[str, Any], offsets: list[float], track: Any, log: Any
+) -> VehicleGreen:
+    """Return the cross Green matrices of ``offsets`` that ``p`` asks for (file or cache)."""
     path = p["green_matrix_file"]
+    if path:
+        _check_npz(path)
+        try:
+            vehicle = load_vehicle_green(path, track=track, offsets=offsets)
+        except GreenMatrixFileError as exc:
+            raise StartupError(
+                f"{exc} (wheel_offsets of {len(offsets)} wheels need a vehicle file from "
+                f"`wheelrail precompute --wheels {','.join(f'{a:g}' for a in offsets)}`)"
+            ) from None
+        _check_settings(p, vehicle.settings, path)
+        log.info(f"vehicle Green matrices loaded from {path}")
+        return vehicle
+    settings = _settings(p)
+    _ensure_cache()
+    with _cache_log(log):
+        vehicle, path = cached_vehicle_green(
+            track, settings, offsets, progress=_progress(log)
+        )
+    log.info(f"vehicle Green matrices for offsets {offsets} m: {path}")
+    return vehicle
+
+
+def _check_npz(path: str) -> None:
     if Path(path).is_file() and not zipfile.is_zipfile(path):
         raise StartupError(
             f"green_matrix_file {path} is not a Green matrix file (an .npz written by "
             "`wheelrail precompute`)"
         )
+
+
+def _load_file(p: dict[str, Any], track: Any, log: Any) -> GreenMatrix:
+    path = p["green_matrix_file"]
+    _check_npz(path)
     green = load_green_matrix(path, track=track)
-    s = green.settings
+    _check_settings(p, green.settings, path)
+    log.info(f"Green matrix loaded from {path}")
+    return green
+
+
+def _check_settings(p: dict[str, Any], s: GreenMatrixSettings, path: str) -> None:
     for name, have in (("speed", s.speed), ("dt", s.dt), ("memory", s.memory)):
         want = p[name]
         if want and abs(want - have) > 1e-9 * abs(have):
@@ -46,8 +86,7 @@ def _load_file(p: dict[str, Any], track: Any, log: Any) -> GreenMatrix:
                 f"parameter {name} = {want:g} does not match the Green matrix "
                 f"{path} ({have:g}); set it to {have:g} or 0"
             )
-    log.info(f"Green matrix loaded from {path}")
-    return green
+
 
 class _ToNodeLog(logging.Handler):
     """Forward the cache's log records (standard logging) to the node's rclpy logger."""
@@ -64,26 +103,37 @@ class _ToNodeLog(logging.Handler):
             self.log.info(text)
 
 
-def _cached(p: dict[str, Any], track: Any, log: Any) -> GreenMatrix:
-    settings = GreenMatrixSettings(
+def _settings(p: dict[str, Any]) -> GreenMatrixSettings:
+    return GreenMatrixSettings(
         speed=p["speed"] or 24.0, dt=p["dt"] or 25e-6, memory=p["memory"] or 0.1
     )
+
+
+def _ensure_cache() -> None:
     try:
         cache.ensure_writable()  # before any computing: names WHEELRAIL_CACHE_DIR
     except cache.CacheDirError as exc:
         raise StartupError(
             f"{exc}, or set green_matrix_file to a matrix from `wheelrail precompute`"
         ) from None
+
+
+def _progress(log: Any) -> Any:
     stages: list[str] = []
 
-    def progress(stage: str, fraction: float) -> None:
+    def progress(stage: str, fraction: float) -> None:  # noqa: ARG001
         if not stages:
             log.info("Green matrix: computing it (about 15 s on 2 cores, once)")
         if not stages or stage != stages[-1]:
             stages.append(stage)
             log.info(f"Green matrix: computing, stage {stage}")
 
-    # The cache says hit, miss or why an entry is recomputed (model/cache.py).
+    return progress
+
+
+@contextlib.contextmanager
+def _cache_log(log: Any) -> Iterator[None]:
+    """Send the cache's log (hit, miss, why recomputed; model/cache.py) to ``log``."""
     handler = _ToNodeLog(log)
     logger = cache.logger
     saved = logger.level, logger.propagate
@@ -91,9 +141,16 @@ def _cached(p: dict[str, Any], track: Any, log: Any) -> GreenMatrix:
     logger.setLevel(logging.INFO)
     logger.propagate = False  # once, in the node's log format
     try:
-        green, _ = cached_green_matrix(track, settings, progress=progress)
+        yield
     finally:
         logger.removeHandler(handler)
         logger.setLevel(saved[0])
         logger.propagate = saved[1]
+
+
+def _cached(p: dict[str, Any], track: Any, log: Any) -> GreenMatrix:
+    settings = _settings(p)
+    _ensure_cache()
+    with _cache_log(log):
+        green, _ = cached_green_matrix(track, settings, progress=_progress(log))
     return green

@@ -26,6 +26,7 @@ from rcl_interfaces.msg import (
     ParameterDescriptor,
     ParameterType,
 )
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
@@ -46,6 +47,8 @@ class _Interrupted(BaseException):
 
 
 def _kind(default: Any) -> str:
+    if isinstance(default, list):
+        return "double array"
     if isinstance(default, bool):
         return "bool"
     if isinstance(default, float):
@@ -56,6 +59,8 @@ def _kind(default: Any) -> str:
 
 
 def _allowed(spec: Any, kind: str) -> str:
+    if callable(spec):
+        return "a list of doubles (see --help)" if kind == "double array" else f"a {kind}"
     article = "an" if kind == "integer" else "a"
     if isinstance(spec, tuple) and len(spec) == 2 and not isinstance(spec[0], str):
         return f"{article} {kind} in [{spec[0]:g}, {spec[1]:g}]"
@@ -70,6 +75,11 @@ def check_value(name: str, value: Any, default: Any, spec: Any) -> Any:
     ``spec`` is a numeric range ``(lo, hi)``, a tuple of allowed strings, or None.
     """
     kind = _kind(default)
+    if callable(spec):
+        try:
+            return spec(value)
+        except ValueError as exc:
+            raise StartupError(f"parameter {name} = {value!r} is not allowed: {exc}") from None
     bad = StartupError(
         f"parameter {name} = {value!r} is not allowed: it must be {_allowed(spec, kind)}"
     )
@@ -130,6 +140,8 @@ def declare_parameters(node: Node, table: ParameterTable) -> dict[str, Any]:
                 ]
         elif kind == "bool":
             desc.type = ParameterType.PARAMETER_BOOL
+        elif kind == "double array":
+            desc.type = ParameterType.PARAMETER_DOUBLE_ARRAY
         else:
             desc.type = ParameterType.PARAMETER_STRING
             if isinstance(spec, tuple):
@@ -151,8 +163,38 @@ def usage(name: str, summary: str, table: ParameterTable) -> str:
     for pname, (default, text, read_only, spec) in table.items():
         extra = ", read-only" if read_only else ""
         lines.append(f"  {pname} ({_kind(default)}, default {default!r}{extra})")
-        lines.append(f"      {text}; {_allowed(spec, _kind(default))}")
+        allowed = "" if callable(spec) else f"; {_allowed(spec, _kind(default))}"
+        lines.append(f"      {text}{allowed}")
     return "\n".join(lines)
+
+
+def _mixed_list(args: list[str]) -> str:
+    """Return why a ``-p name:=[...]`` mixes integers and doubles (rcl refuses it), or ''."""
+    import yaml
+
+    for flag, rule in zip(args, args[1:], strict=False):
+        name, sep, text = rule.partition(":=")
+        if flag not in ("-p", "--param") or not sep or not text.lstrip().startswith("["):
+            continue
+        try:
+            value = yaml.safe_load(text)
+        except yaml.YAMLError:
+            continue
+        if isinstance(value, list):
+            kinds = {type(v) for v in value}
+            if {int, float} <= kinds:
+                return (f"parameter {name} = {text} mixes integers and doubles, which ROS 2 "
+                        "refuses: write every number as a double, e.g. [0.0, 2.5]")  # fmt: skip
+    return ""
+
+
+def _rcl_reason(exc: Exception) -> str:
+    """Return the first, readable part of an rcl error (without its C source locations)."""
+    text = str(exc).removeprefix("failed to initialize rcl: ")
+    text = text.split(", at /")[0].strip()
+    if "Sequence should be of same type" in text:
+        text += " (write every number of a list as a double, e.g. [0.0, 2.5])"
+    return text
 
 
 def make_executor(kind: str) -> Any:
@@ -194,9 +236,17 @@ def run(
     # Ours for the rest of the process: a late signal must not raise anywhere.
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, on_signal)
+    mixed = _mixed_list(args)
+    if mixed:
+        print(f"{name}: error: {mixed}", file=sys.stderr)
+        return 1
     node = executor = None
     try:
-        rclpy.init(args=[name, *args], signal_handler_options=SignalHandlerOptions.NO)
+        try:
+            rclpy.init(args=[name, *args], signal_handler_options=SignalHandlerOptions.NO)
+        except RCLError as exc:  # e.g. -p a:=[0,2.5]: rcl refuses mixed-type lists
+            print(f"{name}: error: {_rcl_reason(exc)}", file=sys.stderr)
+            return 1
         try:
             node = make_node()
         except StartupError as exc:

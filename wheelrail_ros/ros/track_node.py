@@ -50,6 +50,14 @@ Stepping modes:
     advances are done in chunks between which the executor runs, so that
     parameters, diagnostics and shutdown stay responsive.
 
+Several wheels (``wheel_offsets``, N > 1 offsets behind the leading wheel, m): the
+wheels are coupled through the track (:class:`~wheelrail_ros.model.vehicle_stepper.VehicleStepper`
+on the cross Green matrices of the offsets), every topic above exists per wheel under
+``wheel_<i>/`` (``wheel_0/contact_force``, ...), and in lockstep a step is advanced
+when every wheel's driving message with the same stamp has arrived
+(:mod:`wheelrail_ros.ros.lockstep`; docs/ros.md). One wheel (``[0.0]``, the
+default) keeps the topics above, unprefixed.
+
 The irregularity profile (``irregularity_profile``, a CSV of x, z_r with z_r
 positive for a dip, as everywhere in the package files) is evaluated at every
 sub-step from the contact position and added to the ``roughness`` input.
@@ -64,13 +72,12 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped, TwistStamped, WrenchStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock as RosClock
 from rclpy.clock import ClockType
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64, Header
@@ -79,10 +86,15 @@ from ..model import parameters as params_mod
 from ..model.excitation import ExcitationError, Profile
 from ..model.parameters import Contact, ParameterError, Wheel
 from ..model.stepper import Stepper
+from ..model.vehicle_stepper import VehicleStepper
 from . import conversions as conv
-from .matrix_source import green_matrix_for
+from .lockstep import StepGatherer
+from .matrix_source import green_matrix_for, vehicle_green_for
 from .runtime import StartupError, check_value, declare_parameters, run, usage
+from .track_inputs import TrackInputs
 from .track_parameters import MODES, PARAMETERS
+from .track_status import diagnostics_message, status_line
+from .wheels import Wheels, check_wheel_offsets, topic_prefixes
 
 __all__ = ["MODES", "PARAMETERS", "StartupError", "TrackNode", "main"]
 
@@ -92,23 +104,36 @@ CHUNK_S = 0.05  # target compute time of one stepper call
 
 
 class _Job:
-    """An advance of n steps, done in chunks; inputs ramp linearly over all n."""
+    """An advance of n steps, done in chunks; inputs ramp linearly over all n.
 
-    __slots__ = ("n", "done", "wheel", "load", "stamp", "lockstep")
+    ``wheel`` and ``load`` are per-wheel targets at the end (None: all held; NaN: that
+    wheel's held).
+    """
 
-    def __init__(self, n: int, wheel: float | None, load: float | None, lockstep: bool) -> None:
+    __slots__ = ("n", "done", "wheel", "load", "lockstep")
+
+    def __init__(self, n: int, wheel: Any, load: Any, lockstep: bool) -> None:
         self.n, self.done = n, 0
-        self.wheel, self.load = wheel, load  # targets (None: held)
+        self.wheel, self.load = wheel, load
         self.lockstep = lockstep
 
 
-class TrackNode(Node):
+def _held(current: np.ndarray, target: Any) -> np.ndarray:
+    """Return the per-wheel target, NaN (or None) meaning: keep the current value."""
+    if target is None:
+        return current
+    return np.where(np.isnan(target), current, target)
+
+
+class TrackNode(TrackInputs, Node):
     """The track: takes roughness or wheel motion in, publishes contact force."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("track_node", **kwargs)
         p = declare_parameters(self, PARAMETERS)
-        self.stepper = self._build_stepper(p)
+        self.wheels = self._build_stepper(p)
+        self.stepper = self.wheels.stepper
+        n = self.wheels.n
         self.profile = self._load_profile(p["irregularity_profile"])
         self.mode = p["stepping_mode"]
         self.executor_kind = p["executor"]
@@ -117,13 +142,18 @@ class TrackNode(Node):
         self.position_tolerance = p["position_tolerance"]
         self.steps_per_tick = int(p["steps_per_tick"])
         self.max_advance = float(p["max_lockstep_advance"])
+        try:
+            self.gatherer = StepGatherer(n, self.wheels.coupling, p["lockstep_trigger"],
+                                         p["lockstep_timeout"])  # fmt: skip
+        except ValueError as exc:
+            raise StartupError(f"parameter {exc}") from None
         self.done = False
-        self._roughness = 0.0  # internal z_r, m, downward positive (a dip)
-        self._static_load = self.stepper.wheel.static_load
-        self._wheel_in = self.stepper.wheel_displacement  # displacement coupling
-        self._last_position: float | None = None
+        self._roughness = np.zeros(n)  # internal z_r, m, downward positive (a dip)
+        self._static_load = self.wheels.static_loads.copy()
+        self._wheel_in = self.wheels.wheel_displacement  # displacement coupling
+        self._last_position = np.full(n, -math.inf)
         self._counts = {"rejected": 0, "speed_mismatch": 0, "beyond_horizon": 0,
-                        "clock_jumps_back": 0}  # fmt: skip
+                        "clock_jumps_back": 0, "incomplete_steps": 0}  # fmt: skip
         self._last_problem = ""
         self._sim_advanced = 0.0
         self._cpu = 0.0
@@ -142,25 +172,30 @@ class TrackNode(Node):
         self._halted = ""
 
         # Inputs: reliable and deep, so a lockstep master's requests are neither lost
-        # nor reordered; outputs: reliable, keep last 10.
+        # nor reordered; outputs: reliable, keep last 10. One set per wheel.
         qin = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
         qout = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-        self.create_subscription(Float64, "roughness", self._on_roughness, qin)
-        self.create_subscription(Float64, "static_load", self._on_static_load, qin)
-        self.create_subscription(PointStamped, "wheel_position", self._on_position, qin)
-        self.pub_force = self.create_publisher(WrenchStamped, "contact_force", qout)
-        self.pub_rail = self.create_publisher(PointStamped, "rail_displacement", qout)
-        if self.stepper.coupling == "displacement":
-            self.create_subscription(
-                PointStamped, "wheel_displacement", self._on_wheel_displacement, qin
-            )
-            self.pub_wheel = self.pub_wheel_velocity = None
-        else:
-            self.create_subscription(
-                WrenchStamped, "static_load_stamped", self._on_static_load_stamped, qin
-            )
-            self.pub_wheel = self.create_publisher(PointStamped, "wheel_displacement", qout)
-            self.pub_wheel_velocity = self.create_publisher(TwistStamped, "wheel_velocity", qout)
+        self.pub_force, self.pub_rail, self.pub_wheel, self.pub_wheel_velocity = [], [], [], []
+        sub = self.create_subscription
+        for i, pre in enumerate(topic_prefixes(n)):
+            sub(Float64, pre + "roughness", lambda m, i=i: self._on_roughness(m, i), qin)
+            sub(Float64, pre + "static_load", lambda m, i=i: self._on_static_load(m, i), qin)
+            sub(PointStamped, pre + "wheel_position", lambda m, i=i: self._on_position(m, i),
+                qin)  # fmt: skip
+            self.pub_force.append(self.create_publisher(WrenchStamped, pre + "contact_force",
+                                                        qout))  # fmt: skip
+            self.pub_rail.append(self.create_publisher(PointStamped, pre + "rail_displacement",
+                                                       qout))  # fmt: skip
+            if self.wheels.coupling == "displacement":
+                sub(PointStamped, pre + "wheel_displacement",
+                    lambda m, i=i: self._on_wheel_displacement(m, i), qin)  # fmt: skip
+            else:
+                sub(WrenchStamped, pre + "static_load_stamped",
+                    lambda m, i=i: self._on_static_load_stamped(m, i), qin)  # fmt: skip
+                self.pub_wheel.append(
+                    self.create_publisher(PointStamped, pre + "wheel_displacement", qout))
+                self.pub_wheel_velocity.append(
+                    self.create_publisher(TwistStamped, pre + "wheel_velocity", qout))
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self._timer = None
         if self.mode == "timer":
@@ -173,34 +208,40 @@ class TrackNode(Node):
             # after a clock that jumps back, until it passes its old maximum.
             clock_qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
             self.create_subscription(Clock, "/clock", self._on_clock, clock_qos)
+        else:
+            self.create_timer(0.25, self._expire_steps, clock=steady)
         if p["status_period"] > 0:
             self.create_timer(p["status_period"], self._log_status, clock=steady)
         self.add_on_set_parameters_callback(self._on_set_parameters)
+        rows, lags = self.wheels.shape
+        wheels = "" if n == 1 else f", {n} wheels at {[float(a) for a in self.wheels.offsets]} m"
         self.get_logger().info(
             f"{self.get_fully_qualified_name()} ready: {self.mode} mode, "
-            f"{self.stepper.coupling} coupling, V = {self.stepper.speed:g} m/s, "
-            f"dt = {self.stepper.dt:g} s, {self.stepper.green.n_positions} x "
-            f"{self.stepper.green.n_lags} Green matrix"
+            f"{self.wheels.coupling} coupling, V = {self.wheels.speed:g} m/s, "
+            f"dt = {self.wheels.dt:g} s, {rows} x {lags} Green matrix{wheels}"
         )
 
     # -- set-up ----------------------------------------------------------------------
-    def _build_stepper(self, p: dict[str, Any]) -> Stepper:
+    def _build_stepper(self, p: dict[str, Any]) -> Wheels:
+        try:
+            offsets = check_wheel_offsets(p["wheel_offsets"])
+        except ValueError as exc:
+            raise StartupError(
+                f"parameter wheel_offsets = {p['wheel_offsets']!r} is not allowed: {exc}"
+            ) from None
         model = params_mod.load(p["track"])
-        green = green_matrix_for(p, model.track, self.get_logger())
         wheel = Wheel(mass=p["wheel_mass"], static_load=p["static_load"])
         contact = Contact(
             hertz_constant=p["hertz_constant"],
             linear_stiffness=p["linear_stiffness"] or None,
         )
-        return Stepper(
-            green,
-            wheel,
-            contact,
-            coupling=p["coupling"],
-            contact_law=p["contact_law"],
-            start=p["start_position"],
-            initial=p["initial_state"],
-        )
+        kwargs = {"coupling": p["coupling"], "contact_law": p["contact_law"],
+                  "start": p["start_position"], "initial": p["initial_state"]}  # fmt: skip
+        if len(offsets) == 1:
+            green = green_matrix_for(p, model.track, self.get_logger())
+            return Wheels(Stepper(green, wheel, contact, **kwargs), offsets)
+        vehicle = vehicle_green_for(p, offsets, model.track, self.get_logger())
+        return Wheels(VehicleStepper(vehicle, wheel, contact, **kwargs), offsets)
 
     def _load_profile(self, path: str) -> Profile | None:
         if not path:
@@ -212,110 +253,15 @@ class TrackNode(Node):
         )
         return profile
 
-    # -- inputs ----------------------------------------------------------------------
-    def _warn(self, kind: str, what: str) -> None:
-        # At most one log line a second per kind of problem, so a faulty publisher
-        # cannot flood the log and one problem cannot hide another.
-        now = time.monotonic()
-        if now - self._logged.get(kind, -math.inf) >= 1.0:
-            self._logged[kind] = now
-            self.get_logger().warning(what)
-
-    def _reject(self, kind: str, what: str) -> None:
-        self._counts["rejected"] += 1
-        self._last_problem = what
-        self._warn(kind, what)
-
-    def _on_roughness(self, msg: Float64) -> None:
-        if not math.isfinite(msg.data):
-            self._reject("roughness", f"roughness {msg.data!r} is not finite: ignored")
-            return
-        self._roughness = conv.roughness_from_elevation(msg.data)
-
-    def _on_static_load(self, msg: Float64) -> None:
-        if not math.isfinite(msg.data) or msg.data < 0.0:
-            self._reject(
-                "static_load", f"static_load {msg.data!r} N must be finite and >= 0: ignored"
-            )
-            return
-        if msg.data > PARAMETERS["static_load"][3][1]:
-            self._reject("static_load", f"static_load {msg.data!r} N is too large: ignored")
-            return
-        self._static_load = msg.data
-        # Keep the parameter in step with the topic (ros2 param get shows the load).
-        self._syncing = True
-        try:
-            self.set_parameters([Parameter("static_load", value=float(msg.data))])
-        finally:
-            self._syncing = False
-
-    def _on_static_load_stamped(self, msg: WrenchStamped) -> None:
-        load = conv.load_from_wrench(msg)
-        if not math.isfinite(load) or load < 0.0:
-            self._reject(
-                "static_load",
-                f"static_load_stamped force.z = {-load!r} N must be <= 0: ignored",
-            )
-            return
-        if self.mode == "lockstep":
-            self._request(conv.stamp_seconds(msg.header.stamp), None, load)
-        else:
-            self._static_load = load
-
-    def _check_position(self, x: float, t: float | None) -> bool:
-        if not math.isfinite(x):
-            self._reject("position", f"wheel_position x = {x!r} is not finite: ignored")
-            return False
-        if self._last_position is not None and x < self._last_position:
-            self._reject(
-                "backwards",
-                f"wheel_position x = {x:.6g} m goes backwards (last {self._last_position:.6g}"
-                " m): ignored",
-            )
-            return False
-        self._last_position = x
-        s = self.stepper
-        expected = s.start + s.speed * (s.time if t is None else t)
-        if abs(x - expected) > self.position_tolerance:
-            self._counts["speed_mismatch"] += 1
-            self._last_problem = (
-                f"wheel_position {x:.6g} m, the track expects {expected:.6g} m at "
-                f"{s.speed:g} m/s: speed mismatch with the Green matrix"
-            )
-            self._warn("speed", self._last_problem)
-        return True
-
-    def _on_position(self, msg: PointStamped) -> None:
-        lockstep = self.mode == "lockstep" and self.stepper.coupling == "wheel"
-        t = conv.stamp_seconds(msg.header.stamp) if lockstep else None
-        if lockstep and not self._acceptable(t):
-            return
-        if not self._check_position(msg.point.x, t):
-            return
-        if lockstep:
-            self._request(t, None, None)
-
-    def _on_wheel_displacement(self, msg: PointStamped) -> None:
-        z = msg.point.z
-        if not math.isfinite(z):
-            self._reject(
-                "wheel_displacement", f"wheel_displacement z = {z!r} is not finite: ignored"
-            )
-            return
-        if self.mode == "lockstep":
-            self._request(conv.stamp_seconds(msg.header.stamp), conv.down_from_z_up(z), None)
-        else:
-            self._wheel_in = conv.down_from_z_up(z)
-
     # -- stepping ----------------------------------------------------------------------
     def _steps_to(self, t: float) -> float:
         """Return the steps from the end of the queued work to simulated time t."""
-        return t / self.stepper.dt - (self.stepper.n_steps + self._queued)
+        return t / self.wheels.dt - (self.wheels.n_steps + self._queued)
 
     def _acceptable(self, t: float) -> bool:
-        s = self.stepper
+        w = self.wheels
         ahead = self._steps_to(t)
-        queued_time = (s.n_steps + self._queued) * s.dt
+        queued_time = (w.n_steps + self._queued) * w.dt
         if not math.isfinite(t) or round(ahead) < 0:
             self._reject(
                 "time",
@@ -323,18 +269,18 @@ class TrackNode(Node):
                 f"{queued_time:.9g} s: ignored",
             )
             return False
-        if ahead * s.dt > self.max_advance:
+        if ahead * w.dt > self.max_advance:
             self._counts["beyond_horizon"] += 1
             self._reject(
                 "horizon",
-                f"request for t = {t:.9g} s is {ahead * s.dt:.6g} s ahead of the simulated "
+                f"request for t = {t:.9g} s is {ahead * w.dt:.6g} s ahead of the simulated "
                 f"time {queued_time:.9g} s, more than max_lockstep_advance = "
                 f"{self.max_advance:g} s (a wall-clock stamp?): ignored",
             )
             return False
         return True
 
-    def _request(self, t: float, wheel: float | None, load: float | None) -> None:
+    def _request(self, t: float, wheel: Any, load: Any) -> None:
         """Queue a lockstep request: advance to t, then publish stamped t."""
         if not self._acceptable(t):
             return
@@ -366,35 +312,35 @@ class TrackNode(Node):
             if job.done >= job.n:
                 self._jobs.popleft()
                 # A request for the current time (n = 0) only re-publishes: inputs stay held.
-                if job.wheel is not None and job.n > 0:
-                    self._wheel_in = job.wheel
-                if job.load is not None and job.n > 0:
-                    self._static_load = job.load
+                if job.n > 0:
+                    self._wheel_in = _held(self._wheel_in, job.wheel)
+                    self._static_load = _held(self._static_load, job.load)
                 self._publish(None if job.lockstep else self.get_clock().now().to_msg())
 
     def _advance_chunk(self, job: _Job, m: int) -> None:
-        s = self.stepper
-        x = s.positions(m)
+        w = self.wheels
+        x = w.positions(m)
         try:
-            zr = self._roughness + (self.profile(x) if self.profile is not None else 0.0)
+            zr = self._roughness[None, :] + (self.profile(x) if self.profile is not None
+                                             else 0.0)  # fmt: skip
         except ExcitationError as exc:
             self._halted = f"{exc}; the simulation stops here"
             self.get_logger().error(self._halted)
             return
         # Linear ramps over the whole job, whatever the chunking (the same numbers).
-        frac = (job.done + 1.0 + np.arange(m)) / job.n
-        kwargs: dict[str, Any] = {}
-        if s.coupling == "displacement":
-            target = self._wheel_in if job.wheel is None else job.wheel
-            kwargs["wheel_displacement"] = self._wheel_in + (target - self._wheel_in) * frac
-        load = self._static_load if job.load is None else job.load
+        frac = ((job.done + 1.0 + np.arange(m)) / job.n)[:, None]
+        wheel = None
+        if w.coupling == "displacement":
+            target = _held(self._wheel_in, job.wheel)
+            wheel = self._wheel_in + (target - self._wheel_in) * frac
+        load = _held(self._static_load, job.load)
         static_load = self._static_load + (load - self._static_load) * frac
         cpu = time.perf_counter()
-        s.advance(m, roughness=np.broadcast_to(zr, (m,)), static_load=static_load, **kwargs)
+        w.advance(m, np.ascontiguousarray(np.broadcast_to(zr, (m, w.n))), static_load, wheel)
         used = time.perf_counter() - cpu
         self._cpu += used
-        self._sim_advanced += m * s.dt
-        self._status[0] += m * s.dt
+        self._sim_advanced += m * w.dt
+        self._status[0] += m * w.dt
         if m >= 100:  # adapt the chunk to CHUNK_S of compute
             self._chunk = int(min(max(m * CHUNK_S / max(used, 1e-9), 1000), 1_000_000))
 
@@ -414,15 +360,15 @@ class TrackNode(Node):
             self._warn("clock_back", self._last_problem)
             n, self._remainder = 0, 0.0
         else:
-            exact = (now - self._last_clock) / self.stepper.dt + self._remainder
+            exact = (now - self._last_clock) / self.wheels.dt + self._remainder
             n = max(int(math.floor(exact + 1e-9)), 0)
             self._remainder = exact - n
         self._last_clock = now
         if n > MAX_STEPS_PER_TICK:
             self._warn(
                 "clock",
-                f"/clock jumped by {n * self.stepper.dt:.6g} s; advancing "
-                f"{MAX_STEPS_PER_TICK * self.stepper.dt:.6g} s of it",
+                f"/clock jumped by {n * self.wheels.dt:.6g} s; advancing "
+                f"{MAX_STEPS_PER_TICK * self.wheels.dt:.6g} s of it",
             )
             n, self._remainder = MAX_STEPS_PER_TICK, 0.0
         self._tick(n)
@@ -440,25 +386,26 @@ class TrackNode(Node):
 
     # -- outputs -------------------------------------------------------------------------
     def _publish(self, stamp: Any | None) -> None:
-        s = self.stepper
+        w = self.wheels
         if stamp is None:
-            stamp = conv.seconds_to_stamp(s.time)
+            stamp = conv.seconds_to_stamp(w.time)
         header = Header(stamp=stamp, frame_id=self.frame_id)
-        # The force first (what a master waits for); no message nobody listens to (each
+        force, x, rail = w.force, w.position, w.rail_displacement
+        # The forces first (what a master waits for); no message nobody listens to (each
         # costs tens of us of a lockstep round trip).
-        self.pub_force.publish(conv.force_wrench(header, s.force))
-        if self.pub_rail.get_subscription_count():
-            self.pub_rail.publish(conv.displacement_point(header, s.position,
-                                                          s.rail_displacement))  # fmt: skip
-        if self.pub_wheel is not None:
-            if self.pub_wheel.get_subscription_count():
-                self.pub_wheel.publish(
-                    conv.displacement_point(header, s.position, s.wheel_displacement)
-                )
-            if self.pub_wheel_velocity.get_subscription_count():
-                self.pub_wheel_velocity.publish(
-                    conv.velocity_twist(header, s.speed, s.wheel_velocity)
-                )
+        for i, pub in enumerate(self.pub_force):
+            pub.publish(conv.force_wrench(header, float(force[i])))
+        for i, pub in enumerate(self.pub_rail):
+            if pub.get_subscription_count():
+                pub.publish(conv.displacement_point(header, float(x[i]), float(rail[i])))
+        if self.pub_wheel:
+            zw, vw = w.wheel_displacement, w.wheel_velocity
+            for i, (pz, pv) in enumerate(zip(self.pub_wheel, self.pub_wheel_velocity,
+                                             strict=True)):  # fmt: skip
+                if pz.get_subscription_count():
+                    pz.publish(conv.displacement_point(header, float(x[i]), float(zw[i])))
+                if pv.get_subscription_count():
+                    pv.publish(conv.velocity_twist(header, w.speed, float(vw[i])))
 
     def _log_status(self) -> None:
         advanced, t0 = self._status
@@ -466,74 +413,34 @@ class TrackNode(Node):
         self._status = [0.0, now]
         if advanced <= 0.0:
             return  # nothing happened (an idle lockstep node): stay quiet
-        s = self.stepper
-        self.get_logger().info(
-            f"t = {s.time:.3f} s, x = {s.position:.2f} m, contact force "
-            f"{s.force / 1e3:.2f} kN{'' if s.in_contact else ' (contact loss)'}, "
-            f"real-time factor {advanced / max(now - t0, 1e-9):.2f}"
-        )
+        self.get_logger().info(status_line(self.wheels, advanced / max(now - t0, 1e-9)))
 
     def _publish_diagnostics(self) -> None:
-        s = self.stepper
         wall = time.monotonic() - self._wall0
-        status = DiagnosticStatus()
-        status.name = f"wheelrail_ros: {self.get_fully_qualified_name()}"
-        status.hardware_id = self.hardware_id
-        problem = self._halted or self._last_problem
-        if self._halted:
-            status.level = DiagnosticStatus.ERROR
-        elif not s.in_contact or problem:
-            status.level = DiagnosticStatus.WARN
-        else:
-            status.level = DiagnosticStatus.OK
-        status.message = problem or ("contact" if s.in_contact else "contact loss")
-        values = {
-            "simulated_time_s": f"{s.time:.9g}",
-            "position_m": f"{s.position:.9g}",
-            "contact_force_n": f"{s.force:.9g}",
-            "static_load_n": f"{self._static_load:.9g}",
-            "contact_loss": str(not s.in_contact).lower(),
-            "real_time_factor": f"{self._sim_advanced / wall:.4g}" if wall > 0 else "0",
-            "compute_real_time_factor": (
-                f"{self._sim_advanced / self._cpu:.4g}" if self._cpu > 0 else "inf"
-            ),
-            "rejected_inputs": str(self._counts["rejected"]),
-            "beyond_horizon": str(self._counts["beyond_horizon"]),
-            "speed_mismatch": str(self._counts["speed_mismatch"]),
-            "clock_jumps_back": str(self._counts["clock_jumps_back"]),
-            "speed_m_per_s": f"{s.speed:g}",
-            "dt_s": f"{s.dt:g}",
-        }
-        status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
-        msg = DiagnosticArray()
+        msg = diagnostics_message(self, wall)
         msg.header.stamp = self.get_clock().now().to_msg()
-        msg.status = [status]
         self.pub_diag.publish(msg)
         self._sim_advanced, self._cpu, self._wall0 = 0.0, 0.0, time.monotonic()
         self._last_problem = ""
 
     def _on_set_parameters(self, changes: list[Any]) -> SetParametersResult:
         # Validate everything first, then apply: a change is never half-applied.
-        s = self.stepper
+        w = self.wheels
         values = {c.name: c.value for c in changes}
         try:
             for name, value in values.items():
                 if name in PARAMETERS and not PARAMETERS[name][2]:
                     spec = PARAMETERS[name]
                     values[name] = check_value(name, value, spec[0], spec[3])
-            wheel = Wheel(
-                mass=values.get("wheel_mass", s.wheel.mass),
-                static_load=values.get("static_load", s.wheel.static_load),
-            )
-            contact = Contact(
-                hertz_constant=values.get("hertz_constant", s.contact.hertz_constant),
-                linear_stiffness=s.contact.linear_stiffness,
-            )
-            s.set_parameters(wheel, contact)
+            loads = w.static_loads
+            if "static_load" in values:
+                loads = np.full(w.n, float(values["static_load"]))
+            w.set_parameters(values.get("wheel_mass", w.wheel.mass), loads,
+                             values.get("hertz_constant", w.contact.hertz_constant))  # fmt: skip
         except (ParameterError, ValueError, StartupError) as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         if "static_load" in values:
-            self._static_load = wheel.static_load
+            self._static_load = w.static_loads.copy()
         if "steps_per_tick" in values:
             self.steps_per_tick = int(values["steps_per_tick"])
         if "frame_id" in values:
@@ -544,6 +451,8 @@ class TrackNode(Node):
             self.position_tolerance = float(values["position_tolerance"])
         if "max_lockstep_advance" in values:
             self.max_advance = float(values["max_lockstep_advance"])
+        if "lockstep_timeout" in values:
+            self.gatherer.timeout = float(values["lockstep_timeout"])
         if "tick_rate" in values and self._timer is not None:
             self._timer.cancel()
             self.destroy_timer(self._timer)
@@ -560,6 +469,7 @@ class TrackNode(Node):
         self.get_logger().info(f"{self.get_fully_qualified_name()}: shutting down")
         return 0
 
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the node: ``ros2 run wheelrail_ros track_node [--ros-args ...]``.
 
@@ -568,8 +478,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     text = usage(
         "track_node",
-        "The wheel/rail contact on the Green matrix of a track, stepped in timer or "
-        "lockstep mode (see the README, 'Using it from ROS 2').",
+        "The wheel/rail contact on the Green matrix of a track (one wheel or several, "
+        "coupled through the rail), stepped in timer or lockstep mode (see docs/ros.md).",
         PARAMETERS,
     )
     return run("track_node", argv, TrackNode, text)

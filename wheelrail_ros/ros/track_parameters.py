@@ -9,11 +9,14 @@ from __future__ import annotations
 from typing import Any
 
 from ..model.stepper import CONTACT_LAWS, COUPLINGS, INITIAL_STATES
+from .lockstep import TRIGGERS
+from .wheels import MAX_WHEELS, check_wheel_offsets
 
 MODES = ("timer", "lockstep")
 EXECUTORS = ("events", "single_threaded")
 
-# name: (default, description, read_only, range (lo, hi) | choices | None)
+# name: (default, description, read_only, range (lo, hi) | choices | a check | None);
+# a check takes the value and returns it (converted) or raises ValueError (the reason).
 PARAMETERS: dict[str, tuple[Any, str, bool, Any]] = {
     "green_matrix_file": (
         "",
@@ -23,6 +26,14 @@ PARAMETERS: dict[str, tuple[Any, str, bool, Any]] = {
         None,
     ),
     "track": ("uic60", "track preset (uic60, uic60-inhibitive-pad) or a YAML file", True, None),
+    "wheel_offsets": (
+        [0.0],
+        "offsets of the wheels behind the leading wheel, m (first 0.0, increasing, at most "
+        f"{MAX_WHEELS}); more than one: the wheels are coupled through the rail and every "
+        "topic is per wheel under wheel_<i>/",
+        True,
+        check_wheel_offsets,
+    ),
     "speed": (
         24.0,
         "wheel speed V, m/s; must equal the matrix file's (0: take the file's)",
@@ -80,6 +91,21 @@ PARAMETERS: dict[str, tuple[Any, str, bool, Any]] = {
         "lockstep: a request further ahead of the simulated time than this, s, is rejected",
         False,
         (1e-6, 1e6),
+    ),
+    "lockstep_trigger": (
+        "any",
+        "lockstep, wheel coupling: the stamped message(s) of each wheel that complete a step: "
+        "any (the first of wheel_position, static_load_stamped), wheel_position, "
+        "static_load_stamped, or both",
+        True,
+        TRIGGERS,
+    ),
+    "lockstep_timeout": (
+        10.0,
+        "lockstep: a step still missing a wheel's message after this many s of wall time is "
+        "dropped, logged and counted (0: wait for ever)",
+        False,
+        (0.0, 1e5),
     ),
     "diagnostics_period": (1.0, "period of /diagnostics, s", True, (0.01, 3600.0)),
     "hardware_id": ("wheelrail_track", "hardware_id of the /diagnostics status", False, None),
