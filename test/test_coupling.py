@@ -153,3 +153,20 @@ def test_chatter_is_reported():
         hit = rec.contact(t, True) or rec.contact(t + 1e-3, False)
         t += 0.5 * CHATTER_WINDOW / MAX_LIFTOFFS
     assert hit and "chatter" in rec.reason and rec.diverged_at is not None
+
+
+@pytest.mark.parametrize("coupling,order", SCHEMES)
+def test_generic_master_is_the_quarter_vehicle_loop(green, coupling, order):
+    """The quarter vehicle through the bogie's master loop (model.braking) at one speed."""
+    from wheelrail_ros.model.braking import constant_acceleration, cosimulate_braking
+    from wheelrail_ros.model.vehicle_green import single_wheel
+
+    a = cosimulate(green, VEHICLE, 0.045, 4 * DT, coupling=coupling, order=order, excitation=FLAT)
+    b = cosimulate_braking(single_wheel(green), VEHICLE, 0.045, 4 * DT, coupling=coupling,
+                           order=order, excitation=FLAT, start_at_rest=True)  # fmt: skip
+    np.testing.assert_array_equal(b.force[:, 0], a.force)
+    np.testing.assert_array_equal(b.sprung_displacement, a.sprung_displacement)
+    np.testing.assert_array_equal(b.wheel_load[:, 0], a.wheel_load)
+    with pytest.raises(ValueError, match="stops the wheel at t = 16 s"):
+        cosimulate_braking(single_wheel(green), VEHICLE, 20.0, 4 * DT,
+                           speed=constant_acceleration(24.0, -1.5))  # fmt: skip

@@ -41,6 +41,7 @@ from ..model.bogie_coupling import (
     StepperTrack,
     SubsystemError,
     _check,
+    _check_offsets,
     run_master,
 )
 from ..model.coupling import DEFAULT_CONTACT, MAX_FORCE_RATIO, MAX_SEPARATION, _steps
@@ -187,7 +188,7 @@ class FMUTrack:
                 "rail_displacement": "rail_displacement"}  # fmt: skip
         return {k: np.array(self.slave.get(_wheel(0, v), _wheel(1, v))) for k, v in keys.items()}
 
-    def advance(self, sub, h, *, loads=None, wheel_displacement=None, slope=None):  # noqa: ANN001, ANN201
+    def advance(self, sub, h, *, loads=None, wheel_displacement=None, slope=None, speed=None):  # noqa: ANN001, ANN201
         """See :class:`~wheelrail_ros.model.bogie_coupling.Track`."""
         """See :class:`~wheelrail_ros.model.bogie_coupling.Vehicle`."""
         from fmpy.fmi1 import FMICallException
@@ -271,7 +272,9 @@ def cosimulate_bogie_fmi(
             vehicle_fmu = build_bogie_fmu(tmp_path / "BogieVehicle.fmu", bogie)
         try:
             if track == "python":
-                track_side = StepperTrack(green, bogie, contact, wheel_inside, excitation)
+                _check_offsets(green, bogie)
+                track_side = StepperTrack(green, Wheel(bogie.unsprung_mass, bogie.static_load),
+                                          contact, wheel_inside, excitation)  # fmt: skip
             else:
                 if track_fmu is None:
                     track_fmu = fmu_build.build_fmu(
@@ -295,7 +298,7 @@ def cosimulate_bogie_fmi(
             vehicle = FMUBogie(slaves[-1], bogie, coupling, start["wheel_displacement"],
                                start["wheel_velocity"])  # fmt: skip
             return run_master(
-                track_side, vehicle, bogie, n, sub, h, coupling=coupling, order=order,
+                track_side, vehicle, bogie.static_load, n, sub, h, coupling=coupling, order=order,
                 max_force_ratio=max_force_ratio, max_separation=max_separation,
             )  # fmt: skip
         except FMICallException as exc:

@@ -28,7 +28,7 @@ Divergence is detected as in :mod:`~wheelrail_ros.model.coupling`, over both whe
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Protocol
 
 import numpy as np
@@ -70,7 +70,7 @@ class SubsystemError(RuntimeError):
 
 
 class Track(Protocol):
-    """The track side of :func:`run_master` (two wheels)."""
+    """The track side of :func:`run_master` (N wheels, values per wheel)."""
 
     def outputs(self) -> dict[str, Real]:
         """``force``, ``wheel_displacement``, ``wheel_velocity``, ``rail_displacement``."""
@@ -83,12 +83,13 @@ class Track(Protocol):
         loads: Real | None = None,
         wheel_displacement: Real | None = None,
         slope: Real | None = None,
+        speed: tuple[float, float] | None = None,
     ) -> tuple[bool, Real]:
         """One communication step; return (a wheel lost contact in it, gap per wheel, m)."""
 
 
 class Vehicle(Protocol):
-    """The bogie side of :func:`run_master`."""
+    """The vehicle side of :func:`run_master` (the bogie, or a quarter vehicle)."""
 
     def set_wheels(self, z_u: Real, v_u: Real) -> None:
         """Hold the wheel displacements and velocities (wheel inside)."""
@@ -106,30 +107,31 @@ class Vehicle(Protocol):
         """Return the wheels' displacements and velocities."""
 
     def frame(self) -> Real:
-        """Return z_b, v_b, theta, omega."""
+        """Return z_b, v_b, theta, omega (a quarter vehicle: z_s, v_s)."""
 
 
 class StepperTrack:
-    """The in-process track: a :class:`VehicleStepper` with the bogie's two wheels."""
+    """The in-process track: a :class:`VehicleStepper` with the vehicle's wheels.
+
+    ``green``: the matrices of the wheel offsets (or a row provider, e.g. for a varying
+    speed); ``wheel``: mass and static load of every wheel. ``advance(..., speed=(v, a))``
+    drives the contact points at the speed ``v + a tau`` over the step (tau the time since
+    its start) instead of the present speed held.
+    """
 
     def __init__(
-        self, green: VehicleGreen, bogie: Bogie, contact: Contact, wheel_inside: bool,
+        self, green: VehicleGreen, wheel: Wheel, contact: Contact, wheel_inside: bool,
         excitation: Excitation | None = None,
         wheel_excitation: Mapping[int, Excitation] | None = None,
     ) -> None:  # fmt: skip
-        if tuple(green.offsets) != tuple(bogie.offsets):
-            raise ValueError(
-                f"the track's wheel offsets {tuple(green.offsets)} m are not the bogie's "
-                f"{bogie.offsets} m (wheelbase {bogie.wheelbase:g} m)"
-            )
-        wheel = Wheel(bogie.unsprung_mass, bogie.static_load)
         self.stepper = VehicleStepper(
             green, wheel, contact, coupling="wheel" if wheel_inside else "displacement",
             initial="preloaded",
         )  # fmt: skip
+        self.n = self.stepper.n_wheels
         self.excitation, self.wheel_excitation = excitation, dict(wheel_excitation or {})
         x = self.stepper.position
-        zr = np.zeros(2) if excitation is None else np.asarray(excitation(x), dtype=float)
+        zr = np.zeros(self.n) if excitation is None else np.asarray(excitation(x), dtype=float)
         for i, exc in self.wheel_excitation.items():
             zr[int(i)] += float(exc(np.array([x[int(i)]]))[0])
         self.stepper.reset("preloaded", roughness=zr)
@@ -144,17 +146,28 @@ class StepperTrack:
             "rail_displacement": s.rail_displacement,
         }
 
-    def advance(self, sub, h, *, loads=None, wheel_displacement=None, slope=None):  # noqa: ANN001, ANN201
+    def advance(self, sub, h, *, loads=None, wheel_displacement=None, slope=None, speed=None):  # noqa: ANN001, ANN201
         """Advance ``sub`` track steps (see :class:`Track`)."""
         kwargs: dict = {"excitation": self.excitation, "wheel_excitation": self.wheel_excitation}
+        tau = np.arange(1, sub + 1) * self.stepper.dt
         if loads is not None:
-            kwargs["static_load"] = np.broadcast_to(loads, (sub, 2))
+            kwargs["static_load"] = np.broadcast_to(loads, (sub, self.n))
         else:
-            tau = np.arange(1, sub + 1)[:, None] * self.stepper.dt
-            kwargs["wheel_displacement"] = wheel_displacement[None, :] + slope[None, :] * tau
+            z, rate = wheel_displacement[None, :], slope[None, :]
+            kwargs["wheel_displacement"] = z + rate * tau[:, None]
+        if speed is not None:
+            kwargs["speed"] = speed[0] + speed[1] * tau
         r = self.stepper.advance(sub, **kwargs)
         gap = r["rail_displacement"][-1] + r["roughness"][-1] - r["wheel_displacement"][-1]
         return bool(np.any(r["force"] == 0.0)), gap
+
+
+def _check_offsets(green: VehicleGreen, bogie: Bogie) -> None:
+    if tuple(green.offsets) != tuple(bogie.offsets):
+        raise ValueError(
+            f"the track's wheel offsets {tuple(green.offsets)} m are not the bogie's "
+            f"{bogie.offsets} m (wheelbase {bogie.wheelbase:g} m)"
+        )
 
 
 class PythonBogie:
@@ -199,20 +212,25 @@ class PythonBogie:
 
 
 def run_master(
-    track: Track, vehicle: Vehicle, bogie: Bogie, n: int, sub: int, h: float, *,
-    coupling: str, order: str, roughness=None,  # noqa: ANN001
+    track: Track, vehicle: Vehicle, static_load: float, n: int, sub: int, h: float, *,
+    coupling: str, order: str, speed: Callable[[float], float] | None = None,
     max_force_ratio: float = MAX_FORCE_RATIO, max_separation: float = MAX_SEPARATION,
 ) -> BogieCosimResult:  # fmt: skip
-    """Run ``n`` communication steps of ``h`` (``sub`` track steps each); see the module doc."""
-    p0 = bogie.static_load
+    """Run ``n`` communication steps of ``h`` (``sub`` track steps each); see the module doc.
+
+    ``static_load``: the P0 of the wheels (the unit of the errors). ``speed``: a speed
+    profile v(t), m/s; the track then gets, per communication step, the speed linear
+    between ``v(t_k)`` and ``v(t_k+1)`` (over FMI: the value and its derivative).
+    """
+    p0 = static_load
     rec = _Recorder(p0, max_force_ratio, max_separation)
     rows: list[tuple] = []
     wheel_inside, gauss_seidel = coupling == "wheel", order == "gauss-seidel"
 
     def record(t: float, out: dict, load: Real) -> None:
         f = vehicle.frame()
-        rows.append((t, out["force"], out["wheel_displacement"], f[0], f[2],
-                     out["rail_displacement"], load))  # fmt: skip
+        rows.append((t, out["force"], out["wheel_displacement"], f[0],
+                     f[2] if f.size > 2 else 0.0, out["rail_displacement"], load))  # fmt: skip
 
     out = track.outputs()
     if wheel_inside:
@@ -221,9 +239,10 @@ def run_master(
     load = vehicle.loads()
     for k in range(n):
         t, t_next = k * h, (k + 1) * h
+        v = None if speed is None else (speed(t), (speed(t_next) - speed(t)) / h)
         try:
             stop, out, load = _exchange(track, vehicle, rec, sub, h, t, out, load, wheel_inside,
-                                        gauss_seidel)  # fmt: skip
+                                        gauss_seidel, v)  # fmt: skip
         except SubsystemError as exc:
             rec.fail(t_next, str(exc))
             break
@@ -237,7 +256,7 @@ def run_master(
     )  # fmt: skip
 
 
-def _exchange(track, vehicle, rec, sub, h, t, out, load, wheel_inside, gauss_seidel):  # noqa: ANN001, ANN202
+def _exchange(track, vehicle, rec, sub, h, t, out, load, wheel_inside, gauss_seidel, speed):  # noqa: ANN001, ANN202
     """One communication step [t, t + h]; return (diverged, track outputs, wheel loads)."""
     t_next = t + h
     if wheel_inside:
@@ -247,7 +266,7 @@ def _exchange(track, vehicle, rec, sub, h, t, out, load, wheel_inside, gauss_sei
         if not np.all(np.isfinite(load) & (load >= 0.0)):
             rec.fail(t_next, f"load on a wheel {np.min(load):.4g} N is not finite and >= 0")
             return True, out, load
-        lost, gap = track.advance(sub, h, loads=load)
+        lost, gap = track.advance(sub, h, loads=load, speed=speed)
     else:
         z_old, v_old = vehicle.wheels()
         vehicle.set_forces(out["force"])
@@ -256,7 +275,7 @@ def _exchange(track, vehicle, rec, sub, h, t, out, load, wheel_inside, gauss_sei
         if not (np.all(np.isfinite(z_old)) and np.all(np.isfinite(slope))):
             rec.fail(t_next, "non-finite value")
             return True, out, load
-        lost, gap = track.advance(sub, h, wheel_displacement=z_old, slope=slope)
+        lost, gap = track.advance(sub, h, wheel_displacement=z_old, slope=slope, speed=speed)
     out = track.outputs()
     if wheel_inside:
         vehicle.set_wheels(out["wheel_displacement"], out["wheel_velocity"])
@@ -300,11 +319,13 @@ def cosimulate_bogie(
     dt = green.settings.dt
     n, sub = _steps(duration, dt, step)
     wheel_inside = coupling == "wheel"
-    track = StepperTrack(green, bogie, contact, wheel_inside, excitation, wheel_excitation)
+    _check_offsets(green, bogie)
+    wheel = Wheel(bogie.unsprung_mass, bogie.static_load)
+    track = StepperTrack(green, wheel, contact, wheel_inside, excitation, wheel_excitation)
     vehicle = PythonBogie(bogie, sub * dt, wheel_inside, track.stepper.wheel_displacement,
                           track.stepper.wheel_velocity)  # fmt: skip
     return run_master(
-        track, vehicle, bogie, n, sub, sub * dt, coupling=coupling, order=order,
+        track, vehicle, bogie.static_load, n, sub, sub * dt, coupling=coupling, order=order,
         max_force_ratio=max_force_ratio, max_separation=max_separation,
     )  # fmt: skip
 
