@@ -18,6 +18,9 @@ the Gauss-Seidel order (vehicle first), with either coupling:
     waits for ``contact_force``, ``wheel_displacement`` and ``wheel_velocity``
     with that stamp (the track interpolates P0 over its sub-steps).
 
+With ``vehicle_file: bogie`` (or a YAML file with a ``bogie:`` mapping) it is the
+master of a 2-wheel track_node instead (:mod:`wheelrail_ros.ros.bogie_master`).
+
 Replace this node by your own vehicle: the protocol is just these topics
 (REP 103, z up; see the README).
 
@@ -53,9 +56,12 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Header
 
+from ..model.bogie import Bogie, load_any_vehicle
 from ..model.coupling import MAX_FORCE_RATIO, MAX_SEPARATION, _Recorder
-from ..model.vehicle import hold_propagator, load_vehicle, static_state
+from ..model.vehicle import hold_propagator, static_state
 from . import conversions as conv
+from .bogie_master import HEADER as BOGIE_HEADER
+from .bogie_master import BogieMaster
 from .runtime import declare_parameters, run, usage
 from .track_parameters import EXECUTORS
 
@@ -63,7 +69,8 @@ __all__ = ["PARAMETERS", "VehicleNode", "main"]
 
 # name: (default, description, read_only, range | choices | None)
 PARAMETERS: dict[str, tuple[Any, str, bool, Any]] = {
-    "vehicle_file": ("", "vehicle YAML (vehicle: mapping); empty: the built-in example",
+    "vehicle_file": ("", "vehicle YAML (vehicle: a quarter vehicle, or bogie: a bogie for a "
+                     "2-wheel track_node), or a preset: quarter, bogie; empty: quarter",
                      True, None),
     "coupling": ("displacement", "displacement (the vehicle owns the wheel) or wheel", True,
                  ("displacement", "wheel")),
@@ -94,7 +101,12 @@ class VehicleNode(Node):
     def __init__(self) -> None:
         super().__init__("vehicle_node")
         p = declare_parameters(self, PARAMETERS)
-        self.vehicle = load_vehicle(p["vehicle_file"] or None)
+        vehicle = load_any_vehicle(p["vehicle_file"] or None)
+        self.bogie: BogieMaster | None = None
+        if isinstance(vehicle, Bogie):
+            self._init_bogie(p, vehicle)
+            return
+        self.vehicle = vehicle
         self.h = float(p["communication_step"])
         self.steps = max(1, round(p["duration"] / self.h))
         self.p = p
@@ -129,6 +141,18 @@ class VehicleNode(Node):
             f"H = {self.h:g} s, {self.steps} steps; waiting for track_node"
         )
 
+    def _init_bogie(self, p: dict[str, Any], bogie: Bogie) -> None:
+        self.p, self.executor_kind, self.done, self.failure = p, p["executor"], False, ""
+        self.bogie = BogieMaster(self, p, bogie)
+        self._started = time.monotonic()
+        self.create_timer(0.2, self._watchdog)
+        self.get_logger().info(
+            f"vehicle_node: bogie, wheelbase {bogie.wheelbase:g} m, static wheel loads "
+            f"{bogie.static_load:.1f} N, H = {self.bogie.h:g} s, {self.bogie.steps} steps; "
+            "waiting for a track_node with wheel_offsets [0.0, "
+            f"{bogie.wheelbase:g}] (wheel coupling)"
+        )
+
     # The spin loop's interface (runtime.run): all work is done in the callbacks.
     def busy(self) -> bool:
         """No queued work: the callbacks do it all."""
@@ -158,6 +182,10 @@ class VehicleNode(Node):
         self._wheel.setdefault(key, [None, None])[1] = conv.down_from_z_up(msg.twist.linear.z)
         self._try_advance(key)
 
+    def fail(self, what: str) -> None:
+        """Stop with a failure: ``what`` is the one line printed, exit status 1."""
+        self._fail(what)
+
     def _fail(self, what: str) -> None:
         self.failure = what
         self.get_logger().error(what)
@@ -167,6 +195,9 @@ class VehicleNode(Node):
         if self.done:
             return
         now = time.monotonic()
+        if self.bogie is not None:
+            self._watch_bogie(now)
+            return
         if self.state is None:
             if now - self._started > self.p["track_timeout"]:
                 self._fail(
@@ -180,6 +211,22 @@ class VehicleNode(Node):
                 self._send(0.0, self.vehicle.static_load if self.wheel_inside else 0.0)
             return
         waited = now - self._last_send
+        if waited > self.p["response_timeout"]:
+            self._fail(f"no answer from track_node for {waited:.1f} s (response_timeout)")
+
+    def _watch_bogie(self, now: float) -> None:
+        b = self.bogie
+        if not b.started:
+            if now - self._started > self.p["track_timeout"]:
+                self._fail(
+                    f"no track_node answered within track_timeout = {self.p['track_timeout']:g}"
+                    " s (is a track_node running in lockstep mode, wheel coupling, with "
+                    "wheel_offsets [0.0, wheelbase], on this ROS_DOMAIN_ID and namespace?)"
+                )
+            elif b.ready_to_ask():
+                b.ask_start()
+            return
+        waited = now - b.last_send
         if waited > self.p["response_timeout"]:
             self._fail(f"no answer from track_node for {waited:.1f} s (response_timeout)")
 
@@ -258,22 +305,21 @@ class VehicleNode(Node):
         """Write the CSV (whatever was run, also when stopped early); the exit status."""
         log = self.get_logger()
         out = self.p["output_file"]
-        if out and self.rows:
+        rows = self.rows if self.bogie is None else self.bogie.rows
+        if out and rows:
             path = Path(out).resolve()
-            np.savetxt(
-                path,
-                np.array(self.rows),
-                delimiter=",",
-                header="time_s,contact_force_n,wheel_displacement_m,sprung_displacement_m",
-            )
-            log.info(f"vehicle_node: wrote {len(self.rows)} rows to {path}")
+            header = "time_s,contact_force_n,wheel_displacement_m,sprung_displacement_m"
+            np.savetxt(path, np.array(rows), delimiter=",",
+                       header=header if self.bogie is None else BOGIE_HEADER)  # fmt: skip
+            log.info(f"vehicle_node: wrote {len(rows)} rows to {path}")
         if self.failure:
             print(f"vehicle_node: error: {self.failure}", file=sys.stderr)
             return 1
         if interrupted:
-            log.info(f"vehicle_node: stopped at t = {self.k * self.h:.6g} s")
+            k, h = (self.k, self.h) if self.bogie is None else (self.bogie.k, self.bogie.h)
+            log.info(f"vehicle_node: stopped at t = {k * h:.6g} s")
         else:
-            log.info(f"vehicle_node: done, {len(self.rows)} samples")
+            log.info(f"vehicle_node: done, {len(rows)} samples")
         return 0
 
 
