@@ -5,7 +5,9 @@ step streams one 4001-lag row, 32 kB, per history sum). Measured, best of
 ``--repeats`` (3):
 
 * batch: ``Stepper.advance`` over 1 s of simulated time (40000 steps), preloaded,
-  smooth rail: steps/s and the real-time factor (simulated s per wall s);
+  smooth rail: steps/s and the real-time factor (simulated s per wall s), for each
+  weight representation (``weights="exact"``, the path before; ``"shaped16"``, the
+  default; float32 from lag 1), with wall and CPU time (the machine is shared);
 * the same with ``sleeper=True`` (a second history sum per step);
 * ``simulate()`` (chunked advance, excitation evaluated up front, result arrays);
 * ``Stepper.step()`` one call per step (the co-simulation path), over
@@ -34,12 +36,12 @@ from wheelrail_ros.model import green_matrix as gm
 from wheelrail_ros.model import parameters, simulation, stepper
 
 
-def _best(fn, repeats: int) -> float:
+def _best(fn, repeats: int, clock=time.perf_counter) -> float:  # noqa: ANN001
     best = float("inf")
     for _ in range(repeats):
-        start = time.perf_counter()
+        start = clock()
         fn()
-        best = min(best, time.perf_counter() - start)
+        best = min(best, clock() - start)
     return best
 
 
@@ -61,6 +63,7 @@ def main() -> None:
     affinity = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None
     print(f"cpu count {os.cpu_count()} (usable {affinity}); {platform.machine()}")
     print(f"numba kernels: {'yes' if stepper.HAVE_NUMBA else 'no'}")
+    print("load average", " ".join(f"{v:.2f}" for v in os.getloadavg()), "(shared machine)")
 
     model = parameters.preset("uic60")
     settings = gm.GreenMatrixSettings()
@@ -88,16 +91,20 @@ def main() -> None:
 
     print(f"\n{n} steps = {args.seconds:g} s simulated, best of {args.repeats}:")
     for sleeper in (False, True):
-        s = stepper.Stepper(
-            matrix, model.wheel, model.contact, initial="preloaded", sleeper=sleeper
-        )
+        for weights, kw in (("exact", {}), ("shaped16", {}), ("mixed", {"tail_float32_after": dt})):
+            s = stepper.Stepper(
+                matrix, model.wheel, model.contact, initial="preloaded", sleeper=sleeper,
+                weights=weights, **kw,
+            )  # fmt: skip
 
-        def batch(s=s) -> None:
-            s.reset()
-            s.advance(n)
+            def batch(s=s) -> None:
+                s.reset()
+                s.advance(n)
 
-        t = _best(batch, args.repeats)
-        report(f"advance, sleeper={sleeper}", t, n, args.seconds)
+            t = _best(batch, args.repeats)
+            cpu = _best(batch, args.repeats, clock=time.process_time)
+            report(f"advance, {weights}, sleeper={sleeper}", t, n, args.seconds)
+            print(f"{'':34} CPU {cpu:8.3f} s  {args.seconds / cpu:6.2f} x real time (CPU)")
 
     def whole() -> None:
         simulation.simulate(matrix, model.wheel, model.contact, args.seconds)
@@ -115,6 +122,7 @@ def main() -> None:
 
     t = _best(steps, args.repeats)
     report(f"step() x {m}", t, m, args.step_seconds)
+    print("load average", " ".join(f"{v:.2f}" for v in os.getloadavg()))
 
 
 if __name__ == "__main__":

@@ -9,11 +9,15 @@ Measured here, each against its target, with the load average before and after
   wall and CPU time, and the stages of the new path;
 * a new speed (30 m/s) and a new dt (20 us) on a track whose table is cached;
 * peak RSS of ``wheelrail precompute`` in a child process;
-* warm ``wheelrail simulate --duration 0.5``, whole process, best of 3, and the
-  start-up of numba alone;
-* stepping one wheel (``Stepper.advance``, 1 s simulated, preloaded, over a
-  12 um / 60 mm corrugation): exact weights and float32 tails, the force error
-  against the exact weights and the bandwidth a step streams;
+* warm ``wheelrail simulate --duration 0.5``, whole process, best of 3, with the
+  numba JIT kernel (the path before) and with the kernel compiled ahead of time
+  (``wheelrail precompute --kernel``), and the start-up of python, numpy, numba alone;
+* stepping one wheel (``Stepper.advance``, 1 s simulated, preloaded): exact
+  weights (the path before), "shaped16" and float32 from lag 1, wall and CPU
+  real-time factors, the force error against the exact weights over a 12 um /
+  60 mm corrugation and over a 1.5 mm x 120 mm flat (contact lost), the bytes a
+  step reads, and the fixed cost per step (an 8-lag matrix);
+* two wheels 2.5 m apart (``VehicleStepper``), every precision it offers;
 * ``wheelrail report`` (only with ``--report``: minutes): wall time and peak RSS.
 
 Child processes run with OPENBLAS_CORETYPE and OPENBLAS_L2_SIZE unset (they may
@@ -27,6 +31,7 @@ Run against the installed package (``./scripts/test.sh`` installs it)::
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import resource
 import shutil
@@ -38,6 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
+from wheelrail_ros.model import excitation as ex
 from wheelrail_ros.model import green_matrix as gm
 from wheelrail_ros.model import green_table as gt
 from wheelrail_ros.model import parameters, stepper
@@ -72,6 +78,55 @@ def _child(cmd: list[str], env: dict[str, str]) -> tuple[float, float, float]:
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     return wall, cpu, after.ru_maxrss / 1024.0  # max over children so far (kB on Linux)
+
+
+def _miss(value: float, target: float, sense: str) -> str:
+    """'target met', or by how much it is missed."""
+    ok = value <= target if sense == "le" else value >= target
+    if ok:
+        return "target met"
+    factor = value / target if sense == "le" else target / value
+    return f"target missed by {factor:.2f}x"
+
+
+def _step_seconds(st, zr, repeats: int = 5) -> tuple[float, float]:  # noqa: ANN001
+    """Best wall and CPU seconds of ``st.advance(roughness=zr)`` from a reset."""
+    st.advance(10)
+    wall = cpu = float("inf")
+    for _ in range(repeats):
+        st.reset()
+        w0, c0 = time.perf_counter(), time.process_time()
+        st.advance(roughness=zr)
+        cpu = min(cpu, time.process_time() - c0)
+        wall = min(wall, time.perf_counter() - w0)
+    return wall, cpu
+
+
+def _bogie_rows(track, s) -> None:  # noqa: ANN001
+    """Two wheels 2.5 m apart through VehicleStepper, every precision it offers."""
+    from wheelrail_ros.model import parameters as prm
+    from wheelrail_ros.model import vehicle_green as vg
+    from wheelrail_ros.model import vehicle_stepper as vs
+
+    model = prm.preset("uic60")
+    bogie, _ = vg.cached_vehicle_green(track, s, (0.0, 2.5))
+    n = 8000
+    precisions = getattr(vs, "PRECISIONS", ("double", "mixed"))
+    for precision in precisions:
+        st = vs.VehicleStepper(bogie, model.wheel, model.contact, initial="preloaded",
+                               precision=precision)  # fmt: skip
+        st.advance(10)
+        wall = cpu = float("inf")
+        for _ in range(3):
+            st.reset()
+            w0, c0 = time.perf_counter(), time.process_time()
+            st.advance(n)
+            cpu = min(cpu, time.process_time() - c0)
+            wall = min(wall, time.perf_counter() - w0)
+        rt = n * s.dt / cpu
+        _row(f"two wheels, precision {precision!r}", ">= 8x",
+             f"{n * s.dt / wall:.1f}x real time wall, {rt:.1f}x CPU",
+             f"{_miss(rt, 8.0, 'ge')}; 4 weight rows per step")  # fmt: skip
 
 
 def main() -> int:
@@ -147,41 +202,62 @@ def main() -> int:
 
         print("\n== warm simulate, whole process ==")
         env = _child_env(cache)
-        _child([wheelrail, "simulate", "--duration", "0.5"], env)  # warm: matrix + numba caches
-        runs = [_child([wheelrail, "simulate", "--duration", "0.5"], env) for _ in range(3)]
-        best = min(runs, key=lambda r: r[0])
+        sim = [wheelrail, "simulate", "--duration", "0.5"]
+        _child(sim, env)  # warm: the matrix and numba's caches
+        jit_env = {**env, "WHEELRAIL_AOT": "0"}
+        jit = min((_child(sim, jit_env) for _ in range(3)), key=lambda r: r[0])
+        done = subprocess.run([wheelrail, "precompute", "-q", "--kernel"], env=env, check=True,
+                              capture_output=True, text=True)  # fmt: skip
+        built = done.stdout.strip().splitlines()[-1]
+        _child(sim, env)
+        aot = min((_child(sim, env) for _ in range(3)), key=lambda r: r[0])
         nb = min(_child([sys.executable, "-c", "import numba"], env)[0] for _ in range(3))
         py = min(_child([sys.executable, "-c", "import numpy"], env)[0] for _ in range(3))
-        _row("wheelrail simulate --duration 0.5, warm", "<= 0.35 s",
-             f"{best[0]:.2f} s wall (best of 3), {best[1]:.2f} s CPU",
-             f"python + numpy alone {py:.2f} s, + numba import {nb:.2f} s; numba's first "
-             "dispatch (cache load) comes on top")  # fmt: skip
+        cli = min(_child([wheelrail, "--help"], env)[0] for _ in range(3))
+        _row("wheelrail simulate --duration 0.5, warm (numba JIT kernel)", "<= 0.35 s",
+             f"{jit[0]:.2f} s wall (best of 3), {jit[1]:.2f} s CPU",
+             f"the path before this change; numba import alone {nb:.2f} s")  # fmt: skip
+        _row("the same, kernel compiled ahead (`precompute --kernel`)", "<= 0.35 s",
+             f"{aot[0]:.2f} s wall (best of 3), {aot[1]:.2f} s CPU",
+             f"{_miss(aot[0], 0.35, 'le')}; no numba import; python + numpy alone {py:.2f} s, "
+             f"`wheelrail --help` {cli:.2f} s; {built}")  # fmt: skip
 
     print("\n== stepping one wheel ==")
     green, _ = gm.cached_green_matrix(track, s)
     n = 40000
     x = s.speed * s.dt * np.arange(1, n + 1)
     zr = 12e-6 * np.sin(2.0 * np.pi * x / 0.06)
-    exact = None
-    for tail in (None, 0.01, s.dt):
-        st = stepper.Stepper(green, model.wheel, model.contact, initial="preloaded",
-                             tail_float32_after=tail)  # fmt: skip
-        st.advance(10)
-        best = float("inf")
-        for _ in range(3):
+    flat = ex.parse("flat:depth=1.5e-3,length=0.12,centre=6.3")(x)
+    small = dataclasses.replace(green, rail=np.ascontiguousarray(green.rail[:, :8]),
+                                sleeper=np.ascontiguousarray(green.sleeper[:, :8]))  # fmt: skip
+    fixed = _step_seconds(stepper.Stepper(small, model.wheel, model.contact,
+                                          initial="preloaded"), zr)  # fmt: skip
+    exact = {}
+    for label, kw in (("exact weights (the path before)", {"weights": "exact"}),
+                      ("shaped16 (16-bit, error feedback)", {"weights": "shaped16"}),
+                      ("float32 from lag 1", {"tail_float32_after": s.dt})):  # fmt: skip
+        st = stepper.Stepper(green, model.wheel, model.contact, initial="preloaded", **kw)
+        wall, cpu = _step_seconds(st, zr)
+        errs = []
+        for name, z in (("corrugation", zr), ("flat", flat)):
             st.reset()
-            t0 = time.perf_counter()
-            force = st.advance(roughness=zr)["force"]
-            best = min(best, time.perf_counter() - t0)
-        exact = force if exact is None else exact
-        err = np.abs(force - exact).max() / np.abs(exact).max()
-        split = s.shape(track.sleeper.spacing)[1] if tail is None else max(1, round(tail / s.dt))
-        row_bytes = 8 * split + 4 * (green.n_lags - split)
-        label = "exact weights" if tail is None else f"float32 from {tail * 1e3:g} ms"
-        rate = row_bytes * n / best / 1e9
+            force = st.advance(roughness=z)["force"]
+            exact.setdefault(name, force)
+            errs.append(np.abs(force - exact[name]).max() / np.abs(exact[name]).max())
+        row = st.rail_rows.row_bytes(0)
+        hist = max(cpu - fixed[1], 1e-9)
+        rate = row * n / hist / 1e9
+        rt_wall, rt_cpu = n * s.dt / wall, n * s.dt / cpu
         _row(f"stepping, {label}", ">= 40x, force within 1e-6",
-             f"{n * s.dt / best:.1f}x real time", f"force error {err:.1e}; "
-             f"{row_bytes / 1024:.1f} KB per step = {rate:.1f} GB/s")  # fmt: skip
+             f"{rt_wall:.1f}x real time wall, {rt_cpu:.1f}x CPU",
+             f"force error {errs[0]:.1e} (12 um / 60 mm corrugation), {errs[1]:.1e} (1.5 mm x "
+             f"120 mm flat, contact lost); {row / 1024:.1f} KiB per step, {rate:.1f} GB/s in the "
+             f"history sums; {_miss(rt_cpu, 40.0, 'ge')}")  # fmt: skip
+    _row("  of which the fixed cost per step (contact solve, state; an 8-lag matrix)", "",
+         f"{fixed[1] / n * 1e6:.3f} us CPU per step", "the rest is the history sum")  # fmt: skip
+
+    print("\n== two wheels (bogie, 2.5 m) ==")
+    _bogie_rows(track, s)
 
     if args.report:
         print("\n== wheelrail report ==")

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import time
 
 import numpy as np
@@ -22,7 +23,8 @@ from wheelrail_ros.model import parameters
 from wheelrail_ros.model import stepper as st
 from wheelrail_ros.model.track import PeriodicTrack
 
-CHEAP = gm.GreenMatrixSettings(speed=24, dt=1e-4, memory=0.05, fmax_hz=2000, df_hz=4, nodes=10)
+CHEAP_KW = dict(speed=24, dt=1e-4, memory=0.05, fmax_hz=2000, df_hz=4, nodes=10)
+CHEAP = gm.GreenMatrixSettings(**CHEAP_KW)
 D = 0.6
 P0 = 100e3
 N_BAY = 250  # steps per bay of the cheap matrix
@@ -455,3 +457,53 @@ def test_weights_option_refused_by_name(cheap, model):
     with pytest.raises(ValueError, match="tail_float32_after"):
         make(cheap, model, weights="mixed")
     assert make(cheap, model, tail_float32_after=0.01).weights == "mixed"
+
+
+def test_kernel_compiled_ahead_equals_jit_and_needs_no_numba(cheap, model, tmp_path):
+    import subprocess
+    import sys
+
+    from wheelrail_ros.model import _aot
+    from wheelrail_ros.model._stepper_kernel import _advance
+
+    path, _ = _aot.build(tmp_path)
+    module = _aot.load(tmp_path)
+    assert module is not None and path.is_file()
+    s = make(cheap, model, initial="preloaded", weights="shaped16", sleeper=True)
+    n = 900
+    zr = flat(1.5e-3, length=0.12)(s.positions(n))
+    outs = []
+    for run in (_advance, lambda rail, sleeper, *rest: module.advance(*rail, *sleeper, *rest)):
+        s.reset()
+        out = np.empty((n, 5))
+        run(s.rail_rows.arrays, s.sleeper_rows.arrays, s._buf, s._istate, s._fstate, s._params,
+            s.dt, zr, np.full(n, P0), np.zeros(n), out)  # fmt: skip
+        outs.append(out)
+    assert outs[0][:, 0].min() == 0.0  # the flat lifts the wheel off
+    assert np.array_equal(outs[0], outs[1], equal_nan=True)  # the same source, bit for bit
+    w = st.convolution_weights(cheap.rail, CHEAP.dt)
+    from wheelrail_ros.model import _history
+
+    ahead = _history.shaped16_rows(w, 32)
+    body, last = np.zeros_like(ahead.body), np.zeros_like(ahead.last)
+    module.shape_rows(w, 32, ahead.scale, body, last)
+    assert np.array_equal(body, ahead.body) and np.array_equal(last, ahead.last)
+    # A run through the installed package with the module built imports no numba.
+    matrix = tmp_path / "cheap.npz"
+    cheap.save(matrix)
+    code = (
+        "import sys\n"
+        "from wheelrail_ros.model import green_matrix as gm, parameters, stepper\n"
+        "m = parameters.preset('uic60')\n"
+        f"s = gm.GreenMatrixSettings(**{CHEAP_KW!r})\n"
+        f"g = gm.load_green_matrix({str(matrix)!r}, m.track, s)\n"
+        "r = stepper.Stepper(g, m.wheel, m.contact, weights='shaped16').advance(200)\n"
+        "print('numba' in sys.modules, r['force'][-1])\n"
+    )
+    env = {**os.environ, "WHEELRAIL_CACHE_DIR": str(tmp_path)}
+    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                          timeout=120, check=True)  # fmt: skip
+    numba_loaded, force = done.stdout.split()
+    assert numba_loaded == "False"
+    ref = make(cheap, model, weights="shaped16").advance(200)["force"][-1]
+    assert float(force) == ref

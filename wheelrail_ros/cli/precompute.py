@@ -84,6 +84,13 @@ def _add_precompute(subparsers: Subparsers) -> None:
     )
     _vehicle.add_precompute_option(p)
     p.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--kernel",
+        action="store_true",
+        help="also compile the one-wheel step kernel ahead of time into the cache (once per "
+        "install and machine, ~20 s; needs a C compiler), so that short runs start without "
+        "importing numba",
+    )
     p.set_defaults(handler=_run_precompute)
 
 
@@ -120,5 +127,10 @@ def _run_precompute(args: argparse.Namespace) -> int:
         f"green matrix {action}: rail + sleeper {n_g} x {n_t} (N_g x N_t), "
         f"{file_size_mb(path):.1f} MB, {elapsed:.1f} s: {path}"
     )
+    if args.kernel:
+        from ..model import _aot
+
+        kernel, seconds = _aot.build()
+        print(f"stepper kernel {'compiled' if seconds else 'reused'}: {kernel}")
     sys.stdout.flush()
     return 0

@@ -19,16 +19,29 @@ representations (``REPRESENTATIONS``):
     (``bench/run_all.py`` measures it, ``test/test_stepper.py`` holds it).
 
 One sum, :func:`history_range` (any lag range of any row), serves every
-representation and both kernels. The numba decorators
-live here, so that both kernels compile the same way.
+representation and both kernels. The rows themselves are built in :mod:`._weights`
+(re-exported here). The numba decorators live here, so that both kernels compile
+the same way.
 """
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 import numpy.typing as npt
+
+from ._weights import (  # noqa: F401 - re-exported: the rows these sums take
+    REPRESENTATIONS,
+    SHAPED16_HEAD_S,
+    SHAPED16_RANGE,
+    WeightRows,
+    exact_rows,
+    mixed_rows,
+    shape_rows,
+    shaped16_head,
+    shaped16_rows,
+    stack_rows,
+    weight_rows,
+)
 
 try:  # numba compiles the step loops; without it the same code runs as Python.
     from numba import njit as _njit
@@ -51,226 +64,7 @@ except ImportError:  # pragma: no cover - exercised only without numba
 
 Real = npt.NDArray[np.float64]
 
-REPRESENTATIONS = ("shaped16", "exact", "mixed")
-# The float64 head of "shaped16": the lags of the row's peak, where the force's second
-# differences at an impact meet the largest weights.
-SHAPED16_HEAD_S = 3.2e-3
-# Largest |integer| the rounding aims at: error feedback adds at most 1.5 units
-# to a weight, so 32000 leaves room below the int16 limit 32767.
-SHAPED16_RANGE = 32000.0
-
-
-@dataclasses.dataclass(frozen=True)
-class WeightRows:
-    """A stack of convolution-weight rows (rows x ``n_lags``) in one representation.
-
-    Lag ``m`` of row ``r``, with ``s = split[r]`` and ``e = n_lags - last.shape[1]``:
-
-    - ``m < s``: ``head[r, m]`` (float64; ``head`` is at least ``max(split)`` wide);
-    - ``s <= m < e``: ``scale[r] * body[r, m]`` (int16 times a power of two, exact)
-      when ``body`` has columns, else ``tail[r, m]`` (float32); both are indexed by
-      the lag itself (``n_lags`` columns, those below ``s`` unused);
-    - ``m >= e``: ``last[r, m - e]`` (float64).
-
-    ``"exact"``: ``split = n_lags``, no body, tail or last columns.
-    """
-
-    representation: str
-    head: Real
-    body: npt.NDArray[np.int16]
-    scale: Real
-    tail: npt.NDArray[np.float32]
-    last: Real
-    split: npt.NDArray[np.int64]
-
-    @property
-    def n_rows(self) -> int:
-        """Rows (positions, or positions x matrices in a stack)."""
-        return self.head.shape[0]
-
-    @property
-    def n_lags(self) -> int:
-        """Lags per row."""
-        if self.last.shape[1]:
-            return self.body.shape[1]
-        return max(self.head.shape[1], self.body.shape[1], self.tail.shape[1])
-
-    @property
-    def arrays(self) -> tuple:
-        """``(head, body, scale, tail, last, split)``: the arguments of :func:`history_range`."""
-        return self.head, self.body, self.scale, self.tail, self.last, self.split
-
-    def row(self, r: int) -> Real:
-        """Row ``r``'s represented weights as float64 (every lag, exactly)."""
-        n, s = self.n_lags, int(self.split[r])
-        e = n - self.last.shape[1]
-        w = np.empty(n)
-        w[:s] = self.head[r, :s]
-        if self.body.shape[1]:
-            w[s:e] = self.body[r, s:e] * self.scale[r]  # exact: scale is a power of two
-        elif self.tail.shape[1]:
-            w[s:e] = self.tail[r, s:e]
-        w[e:] = self.last[r]
-        return w
-
-    def weights(self) -> Real:
-        """Every row's represented weights as float64 (rows x lags), exactly."""
-        return np.stack([self.row(r) for r in range(self.n_rows)]) if self.n_rows else (
-            np.zeros((0, self.n_lags))
-        )
-
-    def row_sums(self) -> Real:
-        """Sum of each row's represented weights."""
-        return np.array([self.row(r).sum() for r in range(self.n_rows)])
-
-    @property
-    def nbytes(self) -> int:
-        """Bytes held."""
-        return sum(a.nbytes for a in self.arrays)
-
-    def row_bytes(self, r: int = 0) -> int:
-        """Bytes a full-range history sum of row ``r`` reads."""
-        n, s = self.n_lags, int(self.split[r])
-        e = n - self.last.shape[1]
-        item = 2 if self.body.shape[1] else 4
-        return 8 * s + item * (e - s) + 8 * (n - e)
-
-
-def _no_columns(n_rows: int) -> dict:
-    return {
-        "body": np.zeros((n_rows, 0), np.int16),
-        "scale": np.ones(n_rows),
-        "tail": np.zeros((n_rows, 0), np.float32),
-        "last": np.zeros((n_rows, 0)),
-    }
-
-
-def _checked(weights: Real) -> Real:
-    w = np.ascontiguousarray(weights, dtype=np.float64)
-    if w.ndim != 2 or w.shape[1] < 1:
-        raise ValueError(f"weight rows must be a 2-D array with lags, got shape {w.shape}")
-    return w
-
-
-def exact_rows(weights: Real) -> WeightRows:
-    """Every weight a float64."""
-    w = _checked(weights)
-    split = np.full(w.shape[0], w.shape[1], dtype=np.int64)
-    return WeightRows(representation="exact", head=w, split=split, **_no_columns(w.shape[0]))
-
-
-def mixed_rows(weights: Real, split: int) -> WeightRows:
-    """Lags below ``split`` (at least 1) in float64, the rest rounded to float32."""
-    w = _checked(weights)
-    n_rows, n_lags = w.shape
-    split = min(n_lags, max(1, int(split)))
-    cols = _no_columns(n_rows)
-    if split < n_lags:
-        cols["tail"] = w.astype(np.float32)
-    return WeightRows(
-        representation="mixed", head=np.ascontiguousarray(w[:, :split]),
-        split=np.full(n_rows, split, dtype=np.int64), **cols,
-    )  # fmt: skip
-
-
-@_jit
-def _shape_rows(
-    weights: Real, head: int, scale: Real, body: npt.NDArray[np.int16], last: Real
-) -> None:
-    n_rows, n_lags = weights.shape
-    e1 = np.zeros(n_rows)  # rounding error of the previous lag, per row
-    e2 = np.zeros(n_rows)  # and of the one before
-    inverse = 1.0 / scale  # exact: powers of two
-    for m in range(head, n_lags - 2):
-        for r in range(n_rows):
-            v = weights[r, m] + 2.0 * e1[r] - e2[r]
-            q = np.rint(v * inverse[r])
-            body[r, m] = np.int16(q)
-            e2[r] = e1[r]
-            e1[r] = v - q * scale[r]
-    # The last two lags continue the feedback in float64: every rounding error
-    # then multiplies a full second difference of the force history.
-    for r in range(n_rows):
-        last[r, 0] = weights[r, n_lags - 2] + 2.0 * e1[r] - e2[r]
-        last[r, 1] = weights[r, n_lags - 1] - e1[r]
-
-
-def shaped16_head(dt: float, n_lags: int) -> int:
-    """Lags kept in float64 at the start of a ``"shaped16"`` row: those below 3.2 ms."""
-    return max(1, round(SHAPED16_HEAD_S / dt))
-
-
-def shaped16_rows(weights: Real, head: int) -> WeightRows:
-    """Represent exact weight rows as ``"shaped16"``.
-
-    Lags ``0 .. head - 1`` and the last two stay float64. For the lags between,
-    per row, ``scale`` is the smallest power of two with ``max |w| / scale <=
-    32000``; lag by lag, ascending, the weight plus the error feedback ``2 e_{m-1}
-    - e_{m-2}`` (``e = 0`` before the first) is rounded to the nearest integer
-    multiple of ``scale`` (``numpy.rint``: ties to even), and ``e_m`` is what the
-    rounding left (``v - q scale``). The last two lags hold ``w + 2 e_k - e_{k-1}``
-    and ``w - e_k`` (``k`` the last rounded lag), so that
-    ``sum_m (w_hat - w)[m] P_{n-m} = -sum_m e_m (P_{n-m-1} - 2 P_{n-m} + P_{n-m+1})``.
-    Rows of fewer than ``head + 3`` lags stay exact.
-    """
-    w = _checked(weights)
-    if not np.all(np.isfinite(w)):
-        raise ValueError("shaped16: the weights are not all finite")
-    n_rows, n_lags = w.shape
-    head = max(1, int(head))
-    if n_lags < head + 3:
-        return dataclasses.replace(exact_rows(w), representation="shaped16")
-    peak = np.abs(w[:, head:-2]).max(axis=1)
-    exponent = np.ceil(np.log2(np.where(peak > 0.0, peak, 1.0) / SHAPED16_RANGE))
-    scale = np.ldexp(1.0, exponent.astype(np.int64))
-    body = np.zeros((n_rows, n_lags), dtype=np.int16)
-    last = np.empty((n_rows, 2))
-    _shape_rows(w, head, scale, body, last)
-    return WeightRows(
-        representation="shaped16", head=np.ascontiguousarray(w[:, :head]), body=body,
-        scale=scale, tail=np.zeros((n_rows, 0), np.float32), last=last,
-        split=np.full(n_rows, head, dtype=np.int64),
-    )  # fmt: skip
-
-
-def weight_rows(weights: Real, representation: str, dt: float, split: int = 1) -> WeightRows:
-    """Weight rows in ``representation``; ``split``: the float64 head of ``"mixed"``."""
-    if representation == "exact":
-        return exact_rows(weights)
-    if representation == "mixed":
-        return mixed_rows(weights, split)
-    if representation == "shaped16":
-        return shaped16_rows(weights, shaped16_head(dt, np.shape(weights)[1]))
-    raise ValueError(
-        f"weights must be one of {', '.join(REPRESENTATIONS)}, got {representation!r}"
-    )
-
-
-def stack_rows(parts: list[WeightRows] | tuple[WeightRows, ...]) -> WeightRows:
-    """One stack of the rows of ``parts`` (same lags and representation), in order."""
-    kinds = {p.representation for p in parts}
-    lags = {p.n_lags for p in parts}
-    if len(kinds) != 1 or len(lags) != 1:
-        raise ValueError(f"stack_rows needs one representation and lag count, got {kinds}, {lags}")
-    width = max(p.head.shape[1] for p in parts)
-    head = np.zeros((sum(p.n_rows for p in parts), width))
-    at = 0
-    for p in parts:
-        head[at : at + p.n_rows, : p.head.shape[1]] = p.head
-        at += p.n_rows
-
-    def cat(name: str) -> np.ndarray:
-        arrays = [getattr(p, name) for p in parts]
-        cols = max(a.shape[1] for a in arrays) if arrays[0].ndim == 2 else None
-        if cols is not None and any(a.shape[1] != cols for a in arrays):
-            arrays = [a if a.shape[1] == cols else np.zeros((a.shape[0], cols), a.dtype)
-                      for a in arrays]  # fmt: skip
-        return np.ascontiguousarray(np.concatenate(arrays))
-
-    return WeightRows(
-        representation=kinds.pop(), head=head, body=cat("body"), scale=cat("scale"),
-        tail=cat("tail"), last=cat("last"), split=cat("split"),
-    )  # fmt: skip
+_shape_rows = _jit(shape_rows)
 
 
 # -- the sums ----------------------------------------------------------------------------

@@ -15,15 +15,34 @@ import numpy.typing as npt
 
 from ._history import HAVE_NUMBA, _jit, _jit_sum, history_range  # noqa: F401 - re-exported
 from ._history import history as _history  # noqa: F401 - the old name
+from ._layout import (  # noqa: F401 - re-exported: the layouts of the state arrays
+    _F_P,
+    _F_P0,
+    _F_S,
+    _F_V,
+    _F_W,
+    _F_Z,
+    _F_ZW_IN,
+    _I_HEAD,
+    _I_ROW0,
+    _I_STEP,
+    _O_ITER,
+    _O_P,
+    _O_S,
+    _O_W,
+    _O_ZW,
+    _P_COUPLING,
+    _P_DREF,
+    _P_HERTZ,
+    _P_KLIN,
+    _P_LAW,
+    _P_MASS,
+    _P_PREF,
+    _P_SLEEPER,
+    MAX_ITERATIONS,
+)
 
 Real = npt.NDArray[np.float64]
-
-# Layout of the float parameters, integer state and float state of the kernel.
-_P_MASS, _P_HERTZ, _P_LAW, _P_KLIN, _P_PREF, _P_DREF, _P_COUPLING, _P_SLEEPER = range(8)
-_I_STEP, _I_HEAD, _I_ROW0 = range(3)
-_F_Z, _F_V, _F_P, _F_P0, _F_W, _F_S, _F_ZW_IN = range(7)
-_O_P, _O_ZW, _O_W, _O_S, _O_ITER = range(5)
-MAX_ITERATIONS = 60
 
 
 @_jit
@@ -93,10 +112,14 @@ def _advance(
     displacement = params[_P_COUPLING] == 1.0
     with_sleeper = params[_P_SLEEPER] == 1.0
     cw = dt * dt / (6.0 * mass)
+    # Row and ring-buffer head advance by one per step; no integer division in the loop.
+    row = (istate[_I_ROW0] + istate[_I_STEP]) % n_rows
+    head = istate[_I_HEAD]
     for k in range(roughness.size):
         n = istate[_I_STEP] + 1
-        row = (istate[_I_ROW0] + n) % n_rows
-        head = istate[_I_HEAD]
+        row += 1
+        if row == n_rows:
+            row = 0
         # History of eq. (40): buf[head + m - 1] holds P_{n-m}, contiguous. This sum
         # streams one weight row per step (8.8 kB in "shaped16", 32 kB exact).
         window = buf[head : head + n_lags - 1]  # window[m - 1] = P_{n-m}, m >= 1
@@ -130,7 +153,7 @@ def _advance(
         else:
             z = z_free - cw * p
             v = fstate[_F_V] + dt / mass * (0.5 * (p0 + fstate[_F_P0]) - 0.5 * (p + p_prev))
-        head = (head - 1) % n_lags
+        head = head - 1 if head > 0 else n_lags - 1
         buf[head] = p
         buf[head + n_lags] = p
         istate[_I_HEAD] = head

@@ -28,8 +28,7 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-from ._history import REPRESENTATIONS, WeightRows, weight_rows
-from ._stepper_kernel import (  # noqa: F401 - layouts re-used by the N-wheel stepper
+from ._layout import (  # noqa: F401 - layouts re-used by the N-wheel stepper
     _F_P,
     _F_P0,
     _F_S,
@@ -52,23 +51,48 @@ from ._stepper_kernel import (  # noqa: F401 - layouts re-used by the N-wheel st
     _P_MASS,
     _P_PREF,
     _P_SLEEPER,
-    HAVE_NUMBA,
     MAX_ITERATIONS,
-    Real,
-    _advance,
-    _history,
-    _jit,
-    _jit_sum,
-    _solve_contact,
 )
+from ._weights import REPRESENTATIONS, WeightRows, weight_rows
 from .excitation import Excitation
 from .green_matrix import GreenMatrix
 from .parameters import Contact, Wheel
 
+Real = npt.NDArray[np.float64]
 COUPLINGS = ("wheel", "displacement")
 CONTACT_LAWS = ("hertz", "linear")
 INITIAL_STATES = ("rest", "preloaded")
+# Names of the compiled kernel module, imported (with numba) only when first asked for.
+_KERNEL_NAMES = ("HAVE_NUMBA", "_advance", "_history", "_jit", "_jit_sum", "_solve_contact")
+_KERNEL: list = []
 
+
+def __getattr__(name: str):  # noqa: ANN202 - PEP 562: keeps numba out of a plain import
+    if name in _KERNEL_NAMES:
+        from . import _stepper_kernel
+
+        return getattr(_stepper_kernel, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def _kernel():  # noqa: ANN202
+    """Return the step loop: compiled ahead of time if built (no numba import), else JIT."""
+    if not _KERNEL:
+        from . import _aot
+
+        module = _aot.load()
+        if module is not None:
+            flat = module.advance
+
+            def advance(rail, sleeper, buf, istate, fstate, params, dt, zr, p0, zw, out):  # noqa: ANN001, ANN202
+                flat(*rail, *sleeper, buf, istate, fstate, params, dt, zr, p0, zw, out)
+
+            _KERNEL.append(advance)
+        else:
+            from ._stepper_kernel import _advance
+
+            _KERNEL.append(_advance)
+    return _KERNEL[0]
 
 
 def round_tail(weights: Real, dt: float, after: float) -> Real:
@@ -408,7 +432,7 @@ class Stepper:
             raise ValueError("static_load must be >= 0 N (downward); nothing was advanced")
         zr1, p01, zw1, out = self._one
         zr1[0], p01[0], zw1[0] = roughness, p0, zw
-        _advance(
+        _kernel()(
             self.rail_rows.arrays, self.sleeper_rows.arrays, self._buf, self._istate, self._fstate,
             self._params, self.dt, zr1, p01, zw1, out,
         )  # fmt: skip
@@ -503,9 +527,10 @@ class Stepper:
             raise ValueError("static_load must be >= 0 N (downward); nothing was advanced")
         out = np.empty((n_steps, 5))
         first = self.n_steps + 1
-        _advance(
+        _kernel()(
             self.rail_rows.arrays, self.sleeper_rows.arrays, self._buf, self._istate, self._fstate,
-            self._params, self.dt, zr, p0, zw, out,
+            self._params, self.dt, np.ascontiguousarray(zr), np.ascontiguousarray(p0),
+            np.ascontiguousarray(zw), out,
         )  # fmt: skip
         return {
             "time": (first + np.arange(n_steps)) * self.dt,

@@ -112,6 +112,42 @@ def amp_at(freq: Real, amp: Real, f0: float) -> float:
     return float(amp[int(np.argmin(np.abs(freq - f0)))])
 
 
+PLOT_BUCKETS = 2000
+"""A plotted line of more samples keeps each of this many buckets' min and max (below)."""
+
+
+def envelope_indices(y: Real, buckets: int = PLOT_BUCKETS) -> npt.NDArray[np.int64]:
+    """Return the indices of the first, the last and each bucket's extreme samples.
+
+    A figure is 576 pixels wide at the report's 90 dpi, so a line of 30 000 samples
+    draws the same through its per-bucket extremes (in their order) as through
+    every sample, at a tenth of the drawing cost; the numbers are not touched.
+    """
+    n = y.size
+    width = -(-n // buckets)
+    padded = np.concatenate([y, np.full(width * buckets - n, y[-1])]).reshape(buckets, width)
+    base = np.arange(buckets) * width
+    keep = np.concatenate(
+        [[0, n - 1], base + padded.argmin(axis=1), base + padded.argmax(axis=1)]
+    )
+    return np.unique(np.minimum(keep, n - 1))
+
+
+def envelope(line: Any, buckets: int = PLOT_BUCKETS) -> None:
+    """Thin a long plotted line (x increasing, finite, no markers) to its envelope."""
+    x, y = (np.asarray(v, dtype=float) for v in line.get_data())
+    if (
+        y.size <= 2 * buckets
+        or x.shape != y.shape
+        or line.get_marker() not in ("None", None, "", " ")
+        or not (np.all(np.isfinite(x)) and np.all(np.isfinite(y)))
+        or np.any(np.diff(x) <= 0.0)
+    ):
+        return
+    keep = envelope_indices(y, buckets)
+    line.set_data(x[keep], y[keep])
+
+
 @contextmanager
 def timer(timings: dict[str, float], name: str) -> Iterator[None]:
     """Add the wall time of the block to ``timings[name]``."""
@@ -243,6 +279,8 @@ class Report:
             for ax in fig.axes:
                 ax.grid(True, which="major", alpha=0.3)
                 ax.tick_params(labelsize=8)
+                for line in ax.get_lines():
+                    envelope(line)
             fig.savefig(path, dpi=c.DPI)
         self.figures.append(path)
         if self.on_figure is not None:

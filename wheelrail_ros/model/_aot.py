@@ -1,0 +1,167 @@
+"""The one-wheel step kernel compiled ahead of time: a run without importing numba.
+
+Importing numba and loading its cached kernels costs about 0.5-1 s per process,
+more than a whole short ``wheelrail simulate`` needs. :func:`build` compiles the
+*same* Python source as the JIT path (:func:`._stepper_kernel._advance` and
+:func:`._weights.shape_rows`, with their numba flags) once, with ``numba.pycc``,
+into an extension module in the cache directory (``kernels/``); :func:`load`
+imports it with numpy alone. The module's name carries a hash of the kernel
+sources, the numba, llvmlite and numpy versions, the Python version and the CPU,
+so a changed kernel or machine never loads a stale one: it is simply absent, and
+the stepper takes the numba JIT path as before (same results, bit for bit;
+``test/test_stepper.py`` holds it).
+
+``wheelrail precompute`` builds it (a few tens of seconds, once per install and
+machine); ``python -m wheelrail_ros.model._aot`` does too. ``WHEELRAIL_AOT=0``
+turns its use off.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import importlib.util
+import os
+import platform
+import sys
+import sysconfig
+import tempfile
+import time
+import warnings
+from pathlib import Path
+from types import ModuleType
+
+from . import cache
+
+SOURCES = ("_aot.py", "_layout.py", "_weights.py", "_history.py", "_stepper_kernel.py")
+ENV_VAR = "WHEELRAIL_AOT"
+_LOADED: dict[str, ModuleType | None] = {}
+
+# Argument types of the exported functions (C-contiguous arrays).
+_ROWS = "float64[:, ::1], int16[:, ::1], float64[::1], float32[:, ::1], float64[:, ::1], int64[::1]"
+ADVANCE_SIGNATURE = (
+    f"void({_ROWS}, {_ROWS}, float64[::1], int64[::1], float64[::1], float64[::1], float64, "
+    "float64[::1], float64[::1], float64[::1], float64[:, ::1])"
+)
+SHAPE_ROWS_SIGNATURE = "void(float64[:, ::1], int64, float64[::1], int16[:, ::1], float64[:, ::1])"
+
+
+def _versions() -> bytes:
+    from importlib import metadata
+
+    out = []
+    for dist in ("numba", "llvmlite", "numpy"):
+        try:
+            out.append(f"{dist} {metadata.version(dist)}")
+        except metadata.PackageNotFoundError:
+            out.append(f"{dist} -")
+    return "; ".join(out).encode()
+
+
+def _cpu() -> bytes:
+    """Describe the CPU the module is compiled for (its model and feature flags)."""
+    try:
+        text = Path("/proc/cpuinfo").read_text()
+    except OSError:
+        return f"{platform.machine()} {platform.processor()}".encode()
+    keep = [ln for ln in text.splitlines() if ln.startswith(("model name", "flags", "Features"))]
+    return "\n".join(sorted(set(keep))).encode()
+
+
+def module_name() -> str:
+    """Name of the compiled module for these sources, versions and CPU."""
+    h = hashlib.sha256()
+    here = Path(__file__).parent
+    for name in SOURCES:
+        h.update((here / name).read_bytes())
+    h.update(_versions())
+    h.update(sys.version.encode())
+    h.update(_cpu())
+    return f"wheelrail_stepper_{h.hexdigest()[:16]}"
+
+
+def module_path(directory: str | Path | None = None) -> Path:
+    """Where the compiled module lives (it may not exist)."""
+    suffix = sysconfig.get_config_var("EXT_SUFFIX") or ".so"
+    base = Path(directory) if directory is not None else cache.cache_dir()
+    return base / "kernels" / f"{module_name()}{suffix}"
+
+
+def load(directory: str | Path | None = None) -> ModuleType | None:
+    """Return the compiled module if it was built (and is not turned off), else None."""
+    if os.environ.get(ENV_VAR, "1") == "0":
+        return None
+    path = module_path(directory)
+    key = str(path)
+    if key not in _LOADED:
+        module = None
+        if path.is_file():
+            try:
+                spec = importlib.util.spec_from_file_location(module_name(), path)
+                if spec is not None and spec.loader is not None:
+                    module = importlib.util.module_from_spec(spec)
+                    spec.loader.exec_module(module)
+            except (ImportError, OSError):  # a broken file: the JIT path still works
+                module = None
+        _LOADED[key] = module
+    return _LOADED[key]
+
+
+def build(directory: str | Path | None = None, *, force: bool = False) -> tuple[Path, float]:
+    """Compile the module into ``directory/kernels`` (default: the cache); (path, seconds).
+
+    Nothing is done when it exists (unless ``force``). Needs numba and a C compiler.
+    """
+    path = module_path(directory)
+    if path.is_file() and not force:
+        return path, 0.0
+    start = time.perf_counter()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # numba.pycc announces its deprecation
+        from numba.pycc import CC
+
+        from . import _stepper_kernel as kernel
+        from . import _weights
+
+        name = module_name()
+        with tempfile.TemporaryDirectory(dir=path.parent, prefix=".build-") as tmp:
+            cc = CC(name)
+            cc.output_dir = tmp
+            cc.target_cpu = "host"
+            cc.verbose = False
+            advance = kernel._advance
+
+            @cc.export("advance", ADVANCE_SIGNATURE)
+            def _advance_flat(  # noqa: ANN202
+                h, b, s, t, la, sp, h2, b2, s2, t2, la2, sp2,
+                buf, istate, fstate, params, dt, zr, p0, zw, out,
+            ):  # fmt: skip
+                advance(
+                    (h, b, s, t, la, sp), (h2, b2, s2, t2, la2, sp2),
+                    buf, istate, fstate, params, dt, zr, p0, zw, out,
+                )  # fmt: skip
+
+            cc.export("shape_rows", SHAPE_ROWS_SIGNATURE)(_weights.shape_rows)
+            try:
+                with contextlib.redirect_stdout(sys.stderr):
+                    cc.compile()
+            except Exception as exc:  # distutils and numba raise their own kinds
+                raise OSError(f"could not compile the stepper kernel ahead of time: {exc}") from exc
+            built = [p for p in Path(tmp).iterdir() if p.name.startswith(name)]
+            if not built:
+                raise OSError(f"numba.pycc wrote no module {name} into {tmp}")
+            os.replace(built[0], path)
+    _LOADED.pop(str(path), None)
+    return path, time.perf_counter() - start
+
+
+def main() -> int:
+    """``python -m wheelrail_ros.model._aot``: build the module into the cache directory."""
+    path, seconds = build()
+    print(f"stepper kernel compiled ahead of time: {path} ({seconds:.1f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
