@@ -98,21 +98,10 @@ def vehicle_document(
     args: argparse.Namespace, model: Any, exc: Any, specs: list[str], contact_law: str
 ) -> dict[str, Any]:
     """``wheelrail simulate --wheels``: the run, histories and plot; returns the JSON dict."""
-    from ..model import excitation as ex
     from ..model.vehicle_simulation import simulate_vehicle
 
     offsets = args.wheels
-    own: dict[int, Any] = {}
-    own_specs: dict[int, list[str]] = {}
-    for i, spec in args.wheel_excitation or []:
-        if i >= len(offsets):
-            raise CLIError(f"--wheel-excitation {i}={spec}: there are wheels 0..{len(offsets) - 1}")
-        part = ex.parse(spec)
-        own[i] = part if i not in own else own[i] + part
-        own_specs.setdefault(i, []).append(spec)
-    if args.sleeper:
-        raise CLIError("--sleeper is not available with --wheels (one wheel only)")
-    output_kind = None if args.output is None else Path(args.output).suffix.lower()
+    own, own_specs = wheel_defects(args, len(offsets))
     vehicle, source = _vehicle_green(args, model, offsets)
     with progress_bar(args.quiet, "simulate") as progress:
         result = simulate_vehicle(
@@ -120,24 +109,56 @@ def vehicle_document(
             start=args.start, initial=args.initial, coupling=args.coupling,
             contact_law=contact_law, progress=progress,
         )  # fmt: skip
+    cross = {"cross_reach_m": vehicle.reach_m,
+             "cross_dropped_max_abs_m_per_n_s": vehicle.dropped_max_abs}  # fmt: skip
+    return result_document(
+        args, model, result, source, vehicle.settings, specs, own_specs, contact_law, cross
+    )
+
+
+def wheel_defects(args: argparse.Namespace, n: int) -> tuple[dict[int, Any], dict[int, list]]:
+    """Return the --wheel-excitation defects per wheel (and their specs); refuse --sleeper."""
+    from ..model import excitation as ex
+
+    own: dict[int, Any] = {}
+    own_specs: dict[int, list[str]] = {}
+    for i, spec in args.wheel_excitation or []:
+        if i >= n:
+            raise CLIError(f"--wheel-excitation {i}={spec}: there are wheels 0..{n - 1}")
+        part = ex.parse(spec)
+        own[i] = part if i not in own else own[i] + part
+        own_specs.setdefault(i, []).append(spec)
+    if args.sleeper:
+        raise CLIError("--sleeper is not available with --wheels (one wheel only)")
+    return own, own_specs
+
+
+def result_document(
+    args: argparse.Namespace, model: Any, result: Any, source: str, s: Any, specs: list[str],
+    own_specs: dict[int, list[str]], contact_law: str, extra: dict[str, Any],
+) -> dict[str, Any]:  # fmt: skip
+    """Return the ``--json`` document of an N-wheel run (``extra``: cross or speed keys)."""
+    offsets = result.offsets
     summary = result.summary(args.window)
+    output_kind = None if args.output is None else Path(args.output).suffix.lower()
     if output_kind is not None:
         _save(args.output, output_kind, result)
-    s = vehicle.settings
     first = result.wheels[0]
+    meta = first.metadata()
     inputs: dict[str, Any] = {
         "track": args.track if args.pad != "inhibitive" else "uic60-inhibitive-pad",
         "track_sha256": first.track_sha256,
         "green": source,
         "speed_m_s": s.speed,
+        "speed_min_m_s": meta["speed_min_m_s"],
+        "speed_max_m_s": meta["speed_max_m_s"],
         "dt_s": s.dt,
         "memory_s": s.memory,
         "fmax_hz": s.fmax_hz,
         "df_hz": s.df_hz,
         "nodes": s.nodes,
         "offsets_m": list(offsets),
-        "cross_reach_m": vehicle.reach_m,
-        "cross_dropped_max_abs_m_per_n_s": vehicle.dropped_max_abs,
+        **extra,
         "duration_s": first.duration_s,
         "n_steps": first.n_steps,
         "excitation": specs,

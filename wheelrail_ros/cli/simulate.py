@@ -31,7 +31,7 @@ import numpy as np
 
 from .. import __version__
 from ..model import parameters
-from . import _vehicle
+from . import _speed, _vehicle
 from ._guards import check_run, partial_output
 from ._util import (
     CLIError,
@@ -225,6 +225,7 @@ def _add_simulate(subparsers: Subparsers) -> None:
         "uses 1.028e9)",
     )
     _vehicle.add_simulate_options(model)
+    _speed.add_simulate_options(model)
     model.add_argument(
         "--sleeper-displacement",
         "--sleeper",
@@ -388,8 +389,6 @@ def simulate_document(args: argparse.Namespace, loaded_green: Any = None) -> dic
     Writes -o and --plot if asked, prints nothing. ``loaded_green`` is the matrix of
     --green already in memory (see :func:`_green_matrix`).
     """
-    from ..model import simulation
-
     output_kind = None
     if args.output is not None:
         output_kind = Path(args.output).suffix.lower()
@@ -403,10 +402,14 @@ def simulate_document(args: argparse.Namespace, loaded_green: Any = None) -> dic
     model = _model(args)
     exc, specs = _excitation(args.excitation)
     contact_law = "linear" if args.linear is not None else "hertz"
+    if _speed.varying(args):
+        return _speed.speed_document(args, model, exc, specs, contact_law)
     if args.wheels is not None:
         return _vehicle.vehicle_document(args, model, exc, specs, contact_law)
     if args.wheel_excitation:
         raise CLIError("--wheel-excitation needs --wheels (e.g. --wheels 0)")
+    from ..model import simulation
+
     matrix, green_source = _green_matrix(args, model, loaded_green)
     with progress_bar(args.quiet, "simulate") as progress, partial_output(args.output):
         result = simulation.simulate(
@@ -422,21 +425,35 @@ def simulate_document(args: argparse.Namespace, loaded_green: Any = None) -> dic
             sleeper=args.sleeper,
             progress=progress,
         )
+    return result_document(args, model, result, green_source, matrix.settings, specs, {})
+
+
+def result_document(
+    args: argparse.Namespace, model: parameters.Model, result: Any, green_source: str,
+    s: Any, specs: list[str], speed: dict[str, Any],
+) -> dict[str, Any]:  # fmt: skip
+    """Return the ``--json`` document of a one-wheel run (``speed``: varying-speed keys)."""
+    from ..model import simulation
+
     summary = result.summary(args.window)
     spectrum = None
     if args.spectrum:
         f, a = simulation.force_spectrum(result, args.window)
         spectrum = np.column_stack([f, a])
+    output_kind = None if args.output is None else Path(args.output).suffix.lower()
     if output_kind == ".csv":
         result.save_csv(args.output)
     elif output_kind == ".npz":
         result.save_npz(args.output)
-    s = matrix.settings
+    meta = result.metadata()
     inputs: dict[str, Any] = {
         "track": _track_label(args),
         "track_sha256": result.track_sha256,
         "green": green_source,
         "speed_m_s": s.speed,
+        "speed_min_m_s": meta["speed_min_m_s"],
+        "speed_max_m_s": meta["speed_max_m_s"],
+        **speed,
         "dt_s": s.dt,
         "memory_s": s.memory,
         "fmax_hz": s.fmax_hz,
@@ -445,7 +462,7 @@ def simulate_document(args: argparse.Namespace, loaded_green: Any = None) -> dic
         "duration_s": result.duration_s,
         "n_steps": result.n_steps,
         "excitation": specs,
-        "contact_law": contact_law,
+        "contact_law": result.contact_law,
         "hertz_constant": model.contact.hertz_constant,
         "linear_stiffness_n_per_m": result.linear_stiffness_n_per_m,
         "wheel_mass_kg": model.wheel.mass,

@@ -10,7 +10,7 @@ first N are the wheels (the single-wheel stepper's layouts ``_F_*``, ``_O_*``,
 Per step and per (receiver u, source s) pair the weights are given as *terms*:
 term slot l covers the lags ``lo[l] <= m < hi[l]`` with the weight row
 ``t_row[k, u, s, l]`` of the weight stack times ``t_coef[k, u, s, l]`` (a row
-below 0 ends the pair's terms). A row index below ``w64.shape[0]`` is a row of the
+below 0: no term in that slot). A row index below ``w64.shape[0]`` is a row of the
 static stack (float64 up to ``split[row]``, float32 from there), one above it a
 row of ``d64`` (float64, rows made for this call). A constant speed on the
 periodic track is one term of coefficient 1 over every lag; an interpolation
@@ -136,7 +136,7 @@ def _advance_vehicle(
                 for ell in range(n_terms):
                     r = t_row[k, i, j, ell]
                     if r < 0:
-                        break
+                        continue
                     c = t_coef[k, i, j, ell]
                     part = _term_sum(w64, w32, split, d64, r, t_lo[ell], t_hi[ell], window)
                     total += part if c == 1.0 else c * part

@@ -32,7 +32,7 @@ Interface (what :class:`~.vehicle_stepper.VehicleStepper` calls)
     positions are ``xs[n_lags:]`` (``xs[:n_lags]`` the n_lags positions before, in
     time order, so that lag m of chunk step k is at ``xs[n_lags + k - m]``), return
     ``(t_row, t_coef, d64)``: int64 (K, U, U, L), float64 (K, U, U, L) (a row
-    below 0 ends a pair's terms) and the rows made for this chunk, float64
+    below 0: no term in that slot) and the rows made for this chunk, float64
     (R, N_t) (their row numbers follow the static stack's).
 ``speed_range``
     ``(speed_min, speed_max)`` the provider serves, m/s.

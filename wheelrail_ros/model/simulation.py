@@ -68,31 +68,14 @@ MAX_STEPS = 10_000_000
 """Largest run (about 0.6 GB of histories); 250 s at dt = 25 us."""
 
 ARRAYS = (
-    "time_s",
-    "position_m",
-    "roughness_m",
-    "force_n",
-    "wheel_displacement_m",
-    "rail_displacement_m",
-    "sleeper_displacement_m",
-)
+    "time_s", "position_m", "roughness_m", "force_n", "wheel_displacement_m",
+    "rail_displacement_m", "sleeper_displacement_m",
+)  # fmt: skip
 _SETTINGS = (
-    "speed_m_s",
-    "dt_s",
-    "memory_s",
-    "bay_m",
-    "start_m",
-    "initial",
-    "coupling",
-    "contact_law",
-    "sleeper",
-    "wheel_mass_kg",
-    "static_load_n",
-    "hertz_constant",
-    "linear_stiffness_n_per_m",
-    "excitation",
-    "track_sha256",
-)
+    "speed_m_s", "dt_s", "memory_s", "bay_m", "start_m", "initial", "coupling", "contact_law",
+    "sleeper", "wheel_mass_kg", "static_load_n", "hertz_constant", "linear_stiffness_n_per_m",
+    "excitation", "track_sha256",
+)  # fmt: skip
 
 
 def transient_skip(initial: str, memory: float) -> float:
@@ -148,6 +131,10 @@ class SimulationResult:
         :func:`~wheelrail_ros.model.parameters.parameter_hash` of the track.
     green : GreenMatrixSettings
         The Green matrix settings.
+    speed_history_m_s : ndarray or None
+        At a speed that changes, the speed at each step, m/s (``speed_m_s`` is then
+        the mean speed and the automatic window is by bays passed,
+        :func:`~.speed_profile.bay_window`); None at constant speed.
     """
 
     time_s: Real
@@ -174,6 +161,7 @@ class SimulationResult:
     excitation: str
     track_sha256: str
     green: GreenMatrixSettings
+    speed_history_m_s: Real | None = None
 
     # -- derived -------------------------------------------------------------------------
     @property
@@ -208,6 +196,8 @@ class SimulationResult:
         meta["duration_s"] = self.duration_s
         meta["n_steps"] = self.n_steps
         meta["transient_s"] = self.transient_s
+        v = self.speed_history_m_s if self.speed_history_m_s is not None else [self.speed_m_s]
+        meta["speed_min_m_s"], meta["speed_max_m_s"] = float(np.min(v)), float(np.max(v))
         return meta
 
     # -- statistics ----------------------------------------------------------------------
@@ -219,6 +209,10 @@ class SimulationResult:
         """
         dt = self.dt_s
         end_time = self.duration_s
+        if window is None and self.speed_history_m_s is not None:
+            from .speed_profile import varying_window
+
+            return varying_window(self)
         if window is None:
             skip = self.transient_s
             n_bay = self.steps_per_bay
@@ -322,6 +316,10 @@ class SimulationResult:
         mean = float(p.mean())
         k = int(np.argmax(self.force_n))
         bays = (end - start) / self.bay_period_s
+        if self.speed_history_m_s is not None:  # bays passed
+            x = np.concatenate(([self.start_m], self.position_m))
+            bays = float(np.interp([start, end], np.concatenate(([0.0], self.time_s)), x)
+                         @ [-1.0, 1.0]) / self.bay_m  # fmt: skip
         return {
             "force_min_n": float(p.min()),
             "force_max_n": float(p.max()),
@@ -343,6 +341,8 @@ class SimulationResult:
         cols = {name: getattr(self, name) for name in ARRAYS}
         if not self.sleeper:
             del cols["sleeper_displacement_m"]
+        if self.speed_history_m_s is not None:
+            cols["speed_m_s"] = self.speed_history_m_s
         return cols
 
     def save_csv(self, path: str | Path) -> None:
@@ -364,6 +364,8 @@ class SimulationResult:
         meta.update(self.metadata())
         arrays = {name: getattr(self, name) for name in ARRAYS}
         arrays["iterations"] = self.iterations
+        if self.speed_history_m_s is not None:
+            arrays["speed_history_m_s"] = self.speed_history_m_s
         with open(path, "wb") as fh:
             np.savez(fh, metadata_json=np.array(json.dumps(meta, sort_keys=True)), **arrays)
 
@@ -375,6 +377,8 @@ class SimulationResult:
                 raise ValueError(f"{path}: not a wheelrail_ros simulation file")
             meta = json.loads(str(npz["metadata_json"]))
             arrays = {name: np.array(npz[name]) for name in (*ARRAYS, "iterations")}
+            if "speed_history_m_s" in npz.files:
+                arrays["speed_history_m_s"] = np.array(npz["speed_history_m_s"])
         if meta.get("format") != FORMAT_NAME or meta.get("version") != FORMAT_VERSION:
             raise ValueError(f"{path}: not a wheelrail_ros simulation file of version 1")
         settings = {name: meta[name] for name in _SETTINGS}

@@ -291,7 +291,7 @@ class VehicleStepper:
             for ell in range(t_row.shape[3]):
                 row = int(t_row[k, i, j, ell])
                 if row < 0:
-                    break
+                    continue
                 w = stack_row(r.w64, r.w32, r.split, d64, row)
                 out[k, i, j] += t_coef[k, i, j, ell] * w[r.lo[ell] : r.hi[ell]].sum()
         return out

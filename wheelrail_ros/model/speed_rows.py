@@ -1,0 +1,330 @@
+"""Weight rows for a speed that changes (issue 20): row providers of the N-wheel stepper.
+
+At constant speed V the Green matrix row of eq. (40) holds ``g(x_n, x_n - V m dt,
+m dt)``. At a varying speed the past contact points are wherever the wheel was, and
+the row the stepper needs is the track's speed-independent Green function between
+the present contact point and each past one (wheel i receiving, wheel j loading)::
+
+    G_ij[n, m] = g(x_n - a_i, x_{n-m} - a_j, m dt),   D_m = x_n - x_{n-m}
+
+Two providers (:mod:`~.green_rows` describes the interface):
+
+:class:`ExactRows`
+    Evaluates these rows per step from the Green-function table
+    (:class:`~.green_table.GreenTable`), at the actual past positions. The reference;
+    about 300 flops per lag and step.
+:class:`SpeedRows`
+    Constant-speed matrices ``M_V[r, m] = g(y_r, y_r - Delta - V m dt, m dt)`` on a
+    *fixed position grid* ``y_r = r d / N_p`` (the same for every speed), at the
+    speeds of a grid ``V_0 < V_1 < ...``, built from the table on demand. Lag m of
+    step n is taken at the *effective speed* of the lag, ``V = D_m / (m dt)``: with
+    that speed, ``M_V[y, m]`` is exactly ``G_ij[n, m]``. The lags are split into
+    blocks, each at the effective speed of its middle lag; a block's row is the
+    linear interpolation of the four matrix rows around (receiver position, effective
+    speed). One block at the present speed is the plain quasi-static route (the
+    matrix at the instantaneous speed): its source-position error is ``|a| t^2 / 2``
+    at lag t under an acceleration a; the blocks reduce it to
+    ``|a| t w / 4`` for blocks of w seconds.
+
+Neither depends on a speed being constant: a constant speed on the grid, with
+positions on the position grid, gives the constant-speed matrix rows exactly.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from .green_rows import PRECISIONS, weight_stack
+from .stepper import convolution_weights
+from .vehicle_green import DEFAULT_REACH_M, check_offsets, closest_distance
+
+Real = npt.NDArray[np.float64]
+
+DEFAULT_SPEED_STEP = 1.0
+"""Default spacing of the speed grid, m/s."""
+DEFAULT_ROWS_PER_BAY = 250
+"""Default rows of the fixed position grid per sleeper bay (2.4 mm for d = 0.6 m)."""
+DEFAULT_BLOCKS = (0.0025, 0.01, 0.025, 0.05)
+"""Default upper edges (s) of the lag blocks after the first (each at its own speed)."""
+_SNAP = 1e-9  # interpolation weights within this of 0 or 1 are snapped (exact grid points)
+
+
+def speed_grid(speed_min: float, speed_max: float, step: float = DEFAULT_SPEED_STEP) -> Real:
+    """Speeds from ``speed_min`` to ``speed_max`` (both included) at most ``step`` apart, m/s."""
+    for name, value in (("speed_min", speed_min), ("speed_max", speed_max), ("step", step)):
+        if not (math.isfinite(value) and value > 0.0):
+            raise ValueError(f"{name} must be finite and > 0 m/s, got {value!r}")
+    if speed_max < speed_min:
+        raise ValueError(f"speed_max {speed_max:g} m/s is below speed_min {speed_min:g} m/s")
+    n = max(1, math.ceil((speed_max - speed_min) / step - 1e-9))
+    if speed_max == speed_min:
+        return np.array([float(speed_min)])
+    return np.linspace(speed_min, speed_max, n + 1)
+
+
+def _pair_plan(
+    offsets: Sequence[float], speed_max: float, memory: float, reach: float
+) -> tuple[list[float], npt.NDArray[np.int64]]:
+    """Distinct source offsets ``Delta = a_j - a_i`` and the pair -> key table (-1: dropped)."""
+    offsets = check_offsets(offsets)
+    n = len(offsets)
+    deltas: list[float] = [0.0]
+    index = np.full((n, n), -1, dtype=np.int64)
+    for i in range(n):
+        for j in range(n):
+            delta = round(offsets[j] - offsets[i], 9) + 0.0
+            if closest_distance(delta, speed_max, memory) > reach:
+                continue
+            if delta not in deltas:
+                deltas.append(delta)
+            index[i, j] = deltas.index(delta)
+    return deltas, index
+
+
+def _check_table(table: Any, span: float, speed_max: float) -> None:
+    """Refuse a table too short for sources ``span + V_max T`` from their receivers."""
+    need = span + speed_max * table.memory
+    if table.reach + 1e-9 < need:
+        raise ValueError(
+            f"the Green table reaches {table.reach:g} m; wheels {span:g} m apart at up to "
+            f"{speed_max:g} m/s over a memory of {table.memory:g} s need {need:g} m "
+            "(build the table with a larger reach)"
+        )
+
+
+class SpeedRows:
+    """Rows at any speed in a range: interpolated constant-speed matrices (module docstring).
+
+    Parameters
+    ----------
+    table : GreenTable
+        The track's Green-function table (fixes dt, the memory N_t, band and nodes);
+        its reach must cover every kept pair at ``speeds[-1]``.
+    offsets : sequence of float
+        Wheel offsets ``a_i`` behind the leading wheel, m (one of them 0).
+    speeds : array_like
+        The speed grid, m/s, ascending (:func:`speed_grid`); the range served is
+        ``[speeds[0], speeds[-1]]``.
+    rows_per_bay : int
+        N_p, rows of the fixed position grid per sleeper bay.
+    blocks : sequence of float
+        Upper lag edges (s) of the blocks after the first; each block takes its
+        rows at the effective speed of its middle lag. ``()``: one block at the
+        speed of the last step (the plain quasi-static route).
+    precision : {"double", "mixed"}
+        ``"mixed"``: weights from ``tail_float32_after`` on stored as float32.
+    tail_float32_after : float
+        With ``"mixed"``, s.
+    reach : float
+        Pairs of wheels farther apart than this over the whole memory are dropped, m.
+    matrices : sequence of ndarray, optional
+        The matrices, as :meth:`build_matrices` makes them (e.g. from a cache);
+        else they are built from the table.
+    """
+
+    max_chunk = 2048
+
+    def __init__(
+        self,
+        table: Any,
+        offsets: Sequence[float] = (0.0,),
+        speeds: npt.ArrayLike = (24.0,),
+        *,
+        rows_per_bay: int = DEFAULT_ROWS_PER_BAY,
+        blocks: Sequence[float] = DEFAULT_BLOCKS,
+        precision: str = "mixed",
+        tail_float32_after: float = 0.01,
+        reach: float = DEFAULT_REACH_M,
+        matrices: Sequence[Real] | None = None,
+    ) -> None:
+        if precision not in PRECISIONS:
+            raise ValueError(f"precision must be one of {', '.join(PRECISIONS)}, got {precision!r}")
+        speeds = np.asarray(speeds, dtype=float).ravel()
+        if speeds.size < 1 or not np.all(np.isfinite(speeds)) or np.any(speeds <= 0.0):
+            raise ValueError("speeds must be finite speeds > 0 m/s")
+        if np.any(np.diff(speeds) <= 0.0):
+            raise ValueError("speeds must be ascending")
+        if int(rows_per_bay) != rows_per_bay or rows_per_bay < 2:
+            raise ValueError(f"rows_per_bay must be a whole number >= 2, got {rows_per_bay!r}")
+        self.table = table
+        self.offsets = check_offsets(offsets)
+        self.speeds = speeds
+        self.speed_range = (float(speeds[0]), float(speeds[-1]))
+        self.dt = float(table.dt)
+        self.n_lags = int(table.n_lags)
+        self.n_unknowns = len(self.offsets)
+        self.rows_per_bay = int(rows_per_bay)
+        self.spacing = float(table.spacing)
+        self.precision = precision
+        self.deltas, self._index = _pair_plan(
+            self.offsets, self.speed_range[1], table.memory, reach
+        )
+        _check_table(table, max(abs(d) for d in self.deltas), self.speed_range[1])
+        self.lo, self.hi, self._mid = self._blocks(blocks)
+        if matrices is None:
+            matrices = self.build_matrices()
+        expect = (len(self.deltas) * speeds.size, self.rows_per_bay, self.n_lags)
+        if len(matrices) != expect[0] or any(m.shape != expect[1:] for m in matrices):
+            raise ValueError(f"matrices: expected {expect[0]} of shape {expect[1:]}")
+        split = self.n_lags
+        if precision == "mixed":
+            split = min(self.n_lags, max(1, round(tail_float32_after / self.dt)))
+        self.w64, self.w32, self.split = weight_stack(
+            list(matrices), self.dt, [split] * len(matrices)
+        )
+        self._d64 = np.zeros((0, self.n_lags))
+
+    # -- the grid ---------------------------------------------------------------------
+    def _blocks(self, edges: Sequence[float]) -> tuple[Any, Any, Any]:
+        cuts = [0]
+        for t in edges:
+            m = round(float(t) / self.dt)
+            if not math.isfinite(t) or m <= cuts[-1]:
+                raise ValueError(f"blocks must be ascending lags > 0 s, got {list(edges)}")
+            if m < self.n_lags:
+                cuts.append(m)
+        cuts.append(self.n_lags)
+        lo = np.array(cuts[:-1], dtype=np.int64)
+        hi = np.array(cuts[1:], dtype=np.int64)
+        mid = np.maximum(1, (lo + hi - 1) // 2)  # the lag whose effective speed a block takes
+        if lo.size == 1:
+            mid[:] = 1  # one block: the speed of the last step
+        # Four terms per block: (speed s, row r), (s, r + 1), (s + 1, r), (s + 1, r + 1).
+        return np.repeat(lo, 4), np.repeat(hi, 4), mid
+
+    @property
+    def positions(self) -> Real:
+        """The fixed position grid of one bay, m."""
+        return np.arange(self.rows_per_bay) * (self.spacing / self.rows_per_bay)
+
+    @property
+    def nbytes(self) -> int:
+        """Memory of the weights, bytes."""
+        return int(self.w64.nbytes + self.w32.nbytes)
+
+    def build_matrices(self) -> list[Real]:
+        """Build the matrices ``M[Delta, V]`` from the table, Delta-major, m/(N s)."""
+        y = self.positions
+        return [
+            np.ascontiguousarray(self.table.rail_matrix(y, delta, float(v)))
+            for delta in self.deltas
+            for v in self.speeds
+        ]
+
+    # -- the rows ---------------------------------------------------------------------
+    def terms(self, xs: Real, first: int) -> tuple[npt.NDArray[np.int64], Real, Real]:
+        """Four interpolation terms per lag block (module docstring; :mod:`~.green_rows`)."""
+        nl = self.n_lags
+        k = xs.size - nl
+        steps = np.arange(k)
+        lead = xs[nl:]
+        # Effective speed of each block's middle lag: D_m / (m dt).
+        v = (lead[:, None] - xs[nl + steps[:, None] - self._mid[None, :]]) / (
+            self._mid[None, :] * self.dt
+        )
+        n_v = self.speeds.size
+        s = np.clip(np.searchsorted(self.speeds, v, side="right") - 1, 0, max(0, n_v - 2))
+        if n_v > 1:
+            tv = (v - self.speeds[s]) / (self.speeds[s + 1] - self.speeds[s])
+            tv = np.clip(tv, 0.0, 1.0)
+        else:
+            tv = np.zeros_like(v)
+        tv = np.where(tv < _SNAP, 0.0, np.where(tv > 1.0 - _SNAP, 1.0, tv))
+        n_u = self.n_unknowns
+        n_p = self.rows_per_bay
+        h = self.spacing / n_p
+        y = lead[:, None] - np.asarray(self.offsets)[None, :]  # receivers (K, N)
+        g = y / h
+        r0 = np.floor(g)
+        tx = g - r0
+        tx = np.where(tx < _SNAP, 0.0, np.where(tx > 1.0 - _SNAP, 1.0, tx))
+        r0 = r0.astype(np.int64) % n_p
+        r1 = (r0 + 1) % n_p
+        n_b = self._mid.size
+        t_row = np.full((k, n_u, n_u, 4 * n_b), -1, dtype=np.int64)
+        t_coef = np.zeros((k, n_u, n_u, 4 * n_b))
+        s1 = np.minimum(s + 1, n_v - 1)
+        for i in range(n_u):
+            for j in range(n_u):
+                q = self._index[i, j]
+                if q < 0:
+                    continue
+                base = q * n_v
+                for ell, (sv, wv, rr, wx) in enumerate(
+                    (
+                        (s, 1.0 - tv, r0[:, i, None], 1.0 - tx[:, i, None]),
+                        (s, 1.0 - tv, r1[:, i, None], tx[:, i, None]),
+                        (s1, tv, r0[:, i, None], 1.0 - tx[:, i, None]),
+                        (s1, tv, r1[:, i, None], tx[:, i, None]),
+                    )
+                ):
+                    c = wv * wx
+                    rows = (base + sv) * n_p + rr
+                    t_row[:, i, j, ell::4] = np.where(c != 0.0, rows, -1)
+                    t_coef[:, i, j, ell::4] = c
+        return t_row, t_coef, self._d64
+
+
+class ExactRows:
+    """Rows evaluated per step from the Green-function table at the past contact points.
+
+    ``G_ij[n, m] = g(x_n - a_i, x_{n-m} - a_j, m dt)`` for every lag (module
+    docstring), then the convolution weights of eq. (40). The reference for
+    :class:`SpeedRows`: exact for any trajectory, about 300 flops per lag and pair
+    and step.
+
+    Parameters
+    ----------
+    table : GreenTable
+        The track's table; its reach must cover ``max |a_j - a_i| + V_max T``.
+    offsets : sequence of float
+        Wheel offsets ``a_i``, m.
+    speed_range : (float, float)
+        The speeds this provider accepts, m/s.
+    """
+
+    max_chunk = 32
+
+    def __init__(
+        self, table: Any, offsets: Sequence[float] = (0.0,), speed_range: tuple = (1.0, 100.0)
+    ) -> None:
+        self.table = table
+        self.offsets = check_offsets(offsets)
+        self.speed_range = (float(speed_range[0]), float(speed_range[1]))
+        self.dt = float(table.dt)
+        self.n_lags = int(table.n_lags)
+        self.n_unknowns = len(self.offsets)
+        span = max(self.offsets) - min(self.offsets)
+        _check_table(table, span, self.speed_range[1])
+        self.precision = "double"
+        self.w64 = np.zeros((0, 1))
+        self.w32 = np.zeros((0, 1), np.float32)
+        self.split = np.zeros(0, dtype=np.int64)
+        self.lo = np.array([0], dtype=np.int64)
+        self.hi = np.array([self.n_lags], dtype=np.int64)
+
+    def terms(self, xs: Real, first: int) -> tuple[npt.NDArray[np.int64], Real, Real]:
+        """One row per pair and step, evaluated from the table into ``d64``."""
+        nl = self.n_lags
+        k = xs.size - nl
+        n_u = self.n_unknowns
+        a = np.asarray(self.offsets)
+        lags = np.arange(nl)
+        steps = np.arange(k)
+        past = xs[nl + steps[:, None] - lags[None, :]]  # (K, N_t): x_{n-m}
+        lead = xs[nl:]
+        rows = np.empty((k, n_u, n_u, nl))
+        for i in range(n_u):
+            for j in range(n_u):
+                g = self.table.rail(
+                    (lead - a[i])[:, None], past - a[j], np.broadcast_to(lags, past.shape)
+                )
+                rows[:, i, j] = convolution_weights(g, self.dt)
+        d64 = rows.reshape(-1, nl)
+        t_row = np.arange(k * n_u * n_u, dtype=np.int64).reshape(k, n_u, n_u, 1)
+        return t_row, np.ones(t_row.shape), d64
