@@ -140,7 +140,8 @@ def test_cli_acceleration_with_wheels(tmp_path):
     assert out.returncode == 0, out.stderr
     doc = json.loads(out.stdout)
     # Over the samples t = dt .. 0.2 s.
-    assert doc["speed_min_m_s"] == pytest.approx(29.6) and doc["speed_max_m_s"] == pytest.approx(29.9998, abs=1e-9)
+    assert doc["speed_min_m_s"] == pytest.approx(29.6)
+    assert doc["speed_max_m_s"] == pytest.approx(29.9998, abs=1e-9)
     assert [w["offset_m"] for w in doc["wheels"]] == [0.0, 2.5]
     lo, hi = doc["window_s"]
     assert lo >= doc["transient_s"] and hi == pytest.approx(0.2)
