@@ -150,69 +150,84 @@ class FMUBogie:
 
 
 class FMUTrack:
-    """The track side of the master on a two-wheel ``WheelRailTrack`` FMU."""
+    """The track side of the master on a ``WheelRailTrack`` FMU with the vehicle's wheels.
 
-    def __init__(self, slave: _Slave, bogie: Bogie, contact: Contact, wheel_inside: bool,
-                 profile: str, excitation: Excitation | None) -> None:  # fmt: skip
-        self.slave, self.excitation = slave, excitation
+    ``offsets``: the vehicle's wheel offsets (the FMU's ``wheel_<i>.offset`` must match;
+    one wheel: the single-wheel FMU's unprefixed names). ``speed`` in :meth:`advance`
+    goes to the FMU's ``speed`` input with its derivative.
+    """
+
+    def __init__(self, slave: _Slave, offsets: tuple[float, ...], wheel: Wheel,
+                 contact: Contact, wheel_inside: bool, profile: str,
+                 excitation: Excitation | None) -> None:  # fmt: skip
+        self.slave, self.excitation, self.n = slave, excitation, len(offsets)
         names = slave.vr
-        if _wheel(1, "contact_force") not in names or _wheel(2, "contact_force") in names:
-            raise ValueError("the track FMU is not built for two wheels (wheelrail fmu --wheels "
-                             f"0,{bogie.wheelbase:g})")  # fmt: skip
-        offsets = [self._constant(_wheel(i, "offset")) for i in range(2)]
-        if offsets[0] is not None and abs(offsets[1] - bogie.wheelbase) > 1e-9:
-            raise ValueError(f"the track FMU's wheels are {offsets[1]:g} m apart, the bogie's "
-                             f"wheelbase is {bogie.wheelbase:g} m")  # fmt: skip
+        built = sum(1 for i in range(10) if _wheel(i, "contact_force") in names) or 1
+        if built != self.n:
+            raise ValueError(f"the track FMU is built for {built} wheel(s), the vehicle has "
+                             f"{self.n} (wheelrail fmu --wheels "
+                             f"{','.join(f'{a:g}' for a in offsets)})")  # fmt: skip
+        if self.n > 1:
+            got = [slave.get(self.name(i, "offset"))[0] for i in range(self.n)]
+            if not np.allclose(got, offsets, rtol=0, atol=1e-9):
+                raise ValueError(f"the track FMU's wheel offsets {got} m are not the "
+                                 f"vehicle's {list(offsets)} m")  # fmt: skip
         per_wheel = {}
-        for i in range(2):
-            per_wheel[_wheel(i, "wheel_mass")] = bogie.unsprung_mass
-            per_wheel[_wheel(i, "hertz_constant")] = contact.hertz_constant
-            per_wheel[_wheel(i, "linear_stiffness")] = contact.linear_stiffness or 0.0
+        for i in range(self.n):
+            per_wheel[self.name(i, "wheel_mass")] = wheel.mass
+            per_wheel[self.name(i, "hertz_constant")] = contact.hertz_constant
+            per_wheel[self.name(i, "linear_stiffness")] = contact.linear_stiffness or 0.0
         slave.set(coupling=0 if wheel_inside else 1, initial_state=1, contact_law=0,
                   start_position=0.0, profile_file=profile, **per_wheel)  # fmt: skip
         slave.fmu.enterInitializationMode()
-        for i in range(2):
-            slave.set(**{_wheel(i, "static_load"): bogie.static_load,
-                         _wheel(i, "irregularity"): 0.0,
-                         _wheel(i, "wheel_displacement"): 0.0})  # fmt: skip
+        for i in range(self.n):
+            slave.set(**{self.name(i, "static_load"): wheel.static_load,
+                         self.name(i, "irregularity"): 0.0,
+                         self.name(i, "wheel_displacement"): 0.0})  # fmt: skip
         slave.fmu.exitInitializationMode()
+        self.time = 0.0
 
-    def _constant(self, name: str) -> float | None:
-        return self.slave.get(name)[0] if name in self.slave.vr else None
+    def name(self, i: int, base: str) -> str:
+        """Return the FMU variable ``base`` of wheel i."""
+        return base if self.n == 1 else _wheel(i, base)
+
+    def _get(self, base: str) -> np.ndarray:
+        return np.array(self.slave.get(*(self.name(i, base) for i in range(self.n))))
 
     def outputs(self) -> dict[str, np.ndarray]:
         """See :class:`~wheelrail_ros.model.bogie_coupling.Track`."""
-        """See :class:`~wheelrail_ros.model.bogie_coupling.Vehicle`."""
-        keys = {"force": "contact_force", "wheel_displacement": "wheel_displacement_out",
-                "wheel_velocity": "wheel_velocity",
-                "rail_displacement": "rail_displacement"}  # fmt: skip
-        return {k: np.array(self.slave.get(_wheel(0, v), _wheel(1, v))) for k, v in keys.items()}
+        return {"force": self._get("contact_force"),
+                "wheel_displacement": self._get("wheel_displacement_out"),
+                "wheel_velocity": self._get("wheel_velocity"),
+                "rail_displacement": self._get("rail_displacement")}  # fmt: skip
 
     def advance(self, sub, h, *, loads=None, wheel_displacement=None, slope=None, speed=None):  # noqa: ANN001, ANN201
         """See :class:`~wheelrail_ros.model.bogie_coupling.Track`."""
-        """See :class:`~wheelrail_ros.model.bogie_coupling.Vehicle`."""
         from fmpy.fmi1 import FMICallException
 
         s = self.slave
-        t = s.fmu_time
-        for i in range(2):
+        for i in range(self.n):
             if loads is not None:
-                s.set(**{_wheel(i, "static_load"): loads[i]})
+                s.set(**{self.name(i, "static_load"): loads[i]})
             else:
-                s.set(**{_wheel(i, "wheel_displacement"): wheel_displacement[i]})
-                s.slope(_wheel(i, "wheel_displacement"), slope[i])
+                s.set(**{self.name(i, "wheel_displacement"): wheel_displacement[i]})
+                s.slope(self.name(i, "wheel_displacement"), slope[i])
+        if speed is not None:
+            s.set(speed=speed[0])
+            s.slope("speed", speed[1])
         try:
-            s.fmu.doStep(t, h)
+            s.fmu.doStep(self.time, h)
         except FMICallException:
             # the track FMU applies the library's divergence criteria: its reason is ours
             said = [m.split(" at t = ")[0] for m in s.messages if "diverged" in m]
             raise SubsystemError(said[0] if said else "track FMU error: "
                                   + "; ".join(s.messages)) from None
-        s.fmu_time = t + h
+        self.time += h
         out = self.outputs()
-        x = np.array(s.get(_wheel(0, "position"), _wheel(1, "position")))
-        zr = np.zeros(2) if self.excitation is None else np.asarray(self.excitation(x), float)
-        lost = any(bool(s.fmu.getBoolean([s.vr[_wheel(i, "contact_loss")]])[0]) for i in range(2))
+        x = self._get("position")
+        zr = np.zeros(self.n) if self.excitation is None else np.asarray(self.excitation(x), float)
+        lost = any(bool(s.fmu.getBoolean([s.vr[self.name(i, "contact_loss")]])[0])
+                   for i in range(self.n))  # fmt: skip
         return lost, out["rail_displacement"] + zr - out["wheel_displacement"]
 
 
@@ -265,6 +280,7 @@ def cosimulate_bogie_fmi(
     n, sub = _steps(duration, dt, step)
     h = sub * dt
     wheel_inside = coupling == "wheel"
+    wheel = Wheel(bogie.unsprung_mass, bogie.static_load)
     slaves: list[_Slave] = []
     with tempfile.TemporaryDirectory(prefix="wheelrail-bogie-") as tmp:
         tmp_path = Path(tmp)
@@ -273,14 +289,12 @@ def cosimulate_bogie_fmi(
         try:
             if track == "python":
                 _check_offsets(green, bogie)
-                track_side = StepperTrack(green, Wheel(bogie.unsprung_mass, bogie.static_load),
-                                          contact, wheel_inside, excitation)  # fmt: skip
+                track_side = StepperTrack(green, wheel, contact, wheel_inside, excitation)
             else:
                 if track_fmu is None:
                     track_fmu = fmu_build.build_fmu(
                         green, tmp_path / "WheelRailTrack.fmu",
-                        wheel=Wheel(bogie.unsprung_mass, bogie.static_load),
-                        contact=contact,
+                        wheel=wheel, contact=contact,
                     )  # fmt: skip
                 profile = ""
                 if excitation is not None:
@@ -289,9 +303,8 @@ def cosimulate_bogie_fmi(
                                         bogie.wheelbase)  # fmt: skip
                 slaves.append(_Slave(extract(str(track_fmu), unzipdir=str(tmp_path / "t")),
                                      "track"))  # fmt: skip
-                slaves[-1].fmu_time = 0.0
-                track_side = FMUTrack(slaves[-1], bogie, contact, wheel_inside, profile,
-                                      excitation)  # fmt: skip
+                track_side = FMUTrack(slaves[-1], bogie.offsets, wheel, contact, wheel_inside,
+                                      profile, excitation)  # fmt: skip
             start = track_side.outputs()
             slaves.append(_Slave(extract(str(vehicle_fmu), unzipdir=str(tmp_path / "v")),
                                  "bogie"))  # fmt: skip

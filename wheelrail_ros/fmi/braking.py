@@ -1,0 +1,157 @@
+"""FMI co-simulation of the braking quarter vehicle (issue 20).
+
+``QuarterVehicle.fmu`` on a one-wheel ``WheelRailTrack.fmu`` built for a speed range,
+with the master of :func:`wheelrail_ros.model.braking.cosimulate_braking`.
+
+The loop is :func:`wheelrail_ros.model.bogie_coupling.run_master` with FMU-backed sides:
+:class:`FMUQuarter` (the ``QuarterVehicle`` FMU) and
+:class:`~wheelrail_ros.fmi.bogie.FMUTrack` (one wheel, unprefixed names). Per
+communication step the track gets the speed ``v(t_k)`` on its ``speed`` input and the
+slope ``(v(t_k+1) - v(t_k)) / H`` by ``fmi2SetRealInputDerivatives``; the in-process
+stepper gets the same speed at its sub-steps, so both integrate the same contact
+positions. A rail irregularity is given to both as the same profile (the FMU's
+``profile_file``; in-process a :class:`~wheelrail_ros.model.excitation.Profile` of the
+same samples), so both see the same interpolated values at any position.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..model.bogie_coupling import BogieCosimResult, _check, run_master
+from ..model.braking import ConstantAcceleration
+from ..model.coupling import DEFAULT_CONTACT, MAX_FORCE_RATIO, MAX_SEPARATION, _steps
+from ..model.excitation import Excitation, Profile
+from ..model.parameters import Contact, Wheel
+from ..model.vehicle import QuarterVehicle
+from .bogie import FMUTrack
+from .build import VEHICLE_COUPLINGS
+from .master import _Slave
+
+
+class FMUQuarter:
+    """The vehicle side of the master on a ``QuarterVehicle`` FMU (arrays of one wheel).
+
+    The FMU has no initial wheel velocity: its wheel starts at rest (as
+    ``cosimulate_braking(..., start_at_rest=True)``).
+    """
+
+    def __init__(self, slave: _Slave, vehicle: QuarterVehicle, coupling: str, z_u0: float):
+        self.slave = slave
+        slave.set(coupling=VEHICLE_COUPLINGS[coupling], sprung_mass=vehicle.sprung_mass,
+                  unsprung_mass=vehicle.unsprung_mass, stiffness=vehicle.stiffness,
+                  damping=vehicle.damping, gravity=vehicle.gravity,
+                  initial_displacement=z_u0)  # fmt: skip
+        slave.fmu.enterInitializationMode()
+        slave.fmu.exitInitializationMode()
+
+    def set_wheels(self, z_u, v_u) -> None:  # noqa: ANN001
+        """See :class:`~wheelrail_ros.model.bogie_coupling.Vehicle`."""
+        self.slave.set(wheel_displacement_in=z_u[0], wheel_velocity_in=v_u[0])
+
+    def set_forces(self, force) -> None:  # noqa: ANN001
+        """See :class:`~wheelrail_ros.model.bogie_coupling.Vehicle`."""
+        self.slave.set(contact_force=force[0])
+
+    def step(self, t: float, h: float) -> None:
+        """See :class:`~wheelrail_ros.model.bogie_coupling.Vehicle`."""
+        self.slave.fmu.doStep(t, h)
+
+    def loads(self) -> np.ndarray:
+        """See :class:`~wheelrail_ros.model.bogie_coupling.Vehicle`."""
+        return np.array(self.slave.get("wheel_load"))
+
+    def wheels(self) -> tuple[np.ndarray, np.ndarray]:
+        """See :class:`~wheelrail_ros.model.bogie_coupling.Vehicle`."""
+        z, v = self.slave.get("wheel_displacement", "wheel_velocity")
+        return np.array([z]), np.array([v])
+
+    def frame(self) -> np.ndarray:
+        """See :class:`~wheelrail_ros.model.bogie_coupling.Vehicle`."""
+        return np.array(self.slave.get("sprung_displacement", "sprung_velocity"))
+
+
+def sampled_profile(
+    excitation: Excitation, start: float, end: float, spacing: float = 1e-4
+) -> Profile:
+    """Return ``excitation`` sampled every ``spacing`` m over [start, end] as a profile."""
+    x = np.arange(start - 2 * spacing, end + 2 * spacing, spacing)
+    return Profile(x, np.asarray(excitation(x), dtype=float))
+
+
+def write_profile_csv(path: str | os.PathLike[str], profile: Profile) -> None:
+    """Write a profile as the track FMU's CSV (x_m, z_r_m), every digit kept."""
+    with open(path, "w") as fh:
+        fh.write("x_m,z_r_m\n")
+        fh.writelines(f"{a!r},{b!r}\n" for a, b in zip(profile.x, profile.z, strict=True))
+
+
+def cosimulate_braking_fmi(
+    green: Any,
+    vehicle: QuarterVehicle,
+    duration: float,
+    step: float,
+    *,
+    track_fmu: str | os.PathLike[str],
+    speed: ConstantAcceleration | None = None,
+    coupling: str = "wheel",
+    order: str = "jacobi",
+    profile: Profile | None = None,
+    contact: Contact = DEFAULT_CONTACT,
+    vehicle_fmu: str | os.PathLike[str] | None = None,
+    max_force_ratio: float = MAX_FORCE_RATIO,
+    max_separation: float = MAX_SEPARATION,
+) -> BogieCosimResult:
+    """:func:`~wheelrail_ros.model.braking.cosimulate_braking` over FMI (fmpy).
+
+    ``green``: the track's rows (for dt and the run's length; the FMU holds its own);
+    ``track_fmu``: a one-wheel ``WheelRailTrack.fmu`` built for the speed range;
+    ``profile``: the rail irregularity as samples (:func:`sampled_profile`), written to
+    the FMU's ``profile_file``. Compare with ``cosimulate_braking(...,
+    excitation=profile, start_at_rest=True)``.
+    """
+    from fmpy import extract
+    from fmpy.fmi1 import FMICallException
+
+    from .master import build_vehicle_fmu
+
+    _check(coupling, order)
+    dt = green.settings.dt if hasattr(green, "settings") else green.dt
+    n, sub = _steps(duration, dt, step)
+    h = sub * dt
+    if speed is not None:
+        speed.check(n * h)
+    wheel = Wheel(vehicle.unsprung_mass, vehicle.static_load)
+    slaves: list[_Slave] = []
+    with tempfile.TemporaryDirectory(prefix="wheelrail-braking-") as tmp:
+        tmp_path = Path(tmp)
+        if vehicle_fmu is None:
+            vehicle_fmu = build_vehicle_fmu(tmp_path / "QuarterVehicle.fmu", vehicle)
+        profile_file = ""
+        if profile is not None:
+            profile_file = str(tmp_path / "profile.csv")
+            write_profile_csv(profile_file, profile)
+        try:
+            slaves.append(_Slave(extract(str(track_fmu), unzipdir=str(tmp_path / "t")), "track"))
+            if speed is not None:
+                slaves[0].set(initial_speed=speed(0.0))
+            track = FMUTrack(slaves[0], (0.0,), wheel, contact, coupling == "wheel",
+                             profile_file, profile)  # fmt: skip
+            z0 = float(track.outputs()["wheel_displacement"][0])
+            slaves.append(_Slave(extract(str(vehicle_fmu), unzipdir=str(tmp_path / "v")), "car"))
+            side = FMUQuarter(slaves[1], vehicle, coupling, z0)
+            return run_master(
+                track, side, vehicle.static_load, n, sub, h, coupling=coupling, order=order,
+                speed=speed, max_force_ratio=max_force_ratio, max_separation=max_separation,
+            )  # fmt: skip
+        except FMICallException as exc:
+            messages = "; ".join(m for s in slaves for m in s.messages) or str(exc)
+            raise RuntimeError(f"FMU error: {messages}") from None
+        finally:
+            for s in slaves:
+                s.close()
