@@ -399,6 +399,14 @@ def test_shaped16_representation(cheap):
     w = st.convolution_weights(cheap.rail, CHEAP.dt)
     rows = hist.weight_rows(w, "shaped16", CHEAP.dt)
     head = hist.shaped16_head(CHEAP.dt, w.shape[1])
+    # Straight from the Green matrix (no temporaries), read-only (memory-mapped) or not:
+    # the same rows bit for bit.
+    read_only = np.array(cheap.rail)
+    read_only.flags.writeable = False
+    for g in (cheap.rail, read_only):
+        fused = hist.shaped16_from_green(g, CHEAP.dt)
+        for name in ("head", "body", "scale", "last", "split"):
+            assert np.array_equal(getattr(fused, name), getattr(rows, name)), name
     assert head == 32 and rows.body.dtype == np.int16
     wh = rows.weights()
     assert np.array_equal(wh[:, :head], w[:, :head])  # the head is exact
@@ -488,6 +496,9 @@ def test_kernel_compiled_ahead_equals_jit_and_needs_no_numba(cheap, model, tmp_p
     body, last = np.zeros_like(ahead.body), np.zeros_like(ahead.last)
     module.shape_rows(w, 32, ahead.scale, body, last)
     assert np.array_equal(body, ahead.body) and np.array_equal(last, ahead.last)
+    scale, first, body = np.empty_like(ahead.scale), np.empty_like(ahead.head), body * 0
+    module.shape_green(np.array(cheap.rail), CHEAP.dt, 32, scale, first, body, last)
+    assert np.array_equal(body, ahead.body) and np.array_equal(scale, ahead.scale)
     # A run through the installed package with the module built imports no numba.
     matrix = tmp_path / "cheap.npz"
     cheap.save(matrix)

@@ -44,6 +44,10 @@ ADVANCE_SIGNATURE = (
     "float64[::1], float64[::1], float64[::1], float64[:, ::1])"
 )
 SHAPE_ROWS_SIGNATURE = "void(float64[:, ::1], int64, float64[::1], int16[:, ::1], float64[:, ::1])"
+SHAPE_GREEN_SIGNATURE = (
+    "void(float64[:, ::1], float64, int64, float64[::1], float64[:, ::1], int16[:, ::1], "
+    "float64[:, ::1])"
+)
 
 
 def _versions() -> bytes:
@@ -143,6 +147,19 @@ def build(directory: str | Path | None = None, *, force: bool = False) -> tuple[
                 )  # fmt: skip
 
             cc.export("shape_rows", SHAPE_ROWS_SIGNATURE)(_weights.shape_rows)
+            from numba import types
+
+            from . import _history
+
+            shape_green = _weights.make_shape_green(_history._shape_rows)
+            cc.export("shape_green", SHAPE_GREEN_SIGNATURE)(shape_green)
+            # The same for a read-only (memory-mapped) Green matrix.
+            read_only = types.Array(types.float64, 2, "C", readonly=True)
+            sig = types.void(
+                read_only, types.float64, types.int64, types.float64[::1], types.float64[:, ::1],
+                types.int16[:, ::1], types.float64[:, ::1],
+            )  # fmt: skip
+            cc.export("shape_green_ro", sig)(shape_green)
             try:
                 with contextlib.redirect_stdout(sys.stderr):
                     cc.compile()

@@ -35,8 +35,10 @@ from ._weights import (  # noqa: F401 - re-exported: the rows these sums take
     SHAPED16_RANGE,
     WeightRows,
     exact_rows,
+    make_shape_green,
     mixed_rows,
     shape_rows,
+    shaped16_from_green,
     shaped16_head,
     shaped16_rows,
     stack_rows,
@@ -65,6 +67,7 @@ except ImportError:  # pragma: no cover - exercised only without numba
 Real = npt.NDArray[np.float64]
 
 _shape_rows = _jit(shape_rows)
+_shape_green = _jit(make_shape_green(_shape_rows))
 
 
 # -- the sums ----------------------------------------------------------------------------

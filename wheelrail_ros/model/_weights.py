@@ -10,6 +10,7 @@ that building rows imports no numba when the compiled-ahead kernels
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import numpy.typing as npt
@@ -179,6 +180,67 @@ def shape_rows(
         last[r, 1] = weights[r, n_lags - 1] - e1[r]
 
 
+def make_shape_green(shape_rows_compiled):  # noqa: ANN001, ANN201
+    """:func:`shape_rows` fused with :func:`~.stepper.convolution_weights`, for a compiler.
+
+    ``shape_green(green, dt, head, scale, first, body, last)`` fills a ``"shaped16"``
+    representation straight from the Green matrix rows, a block of rows at a time
+    (no full-size temporaries); bit for bit what ``shaped16_rows(convolution_weights
+    (green, dt), head)`` gives. ``shape_rows_compiled`` is the compiled
+    :func:`shape_rows` it calls per block.
+    """
+
+    def shape_green(green, dt, head, scale, first, body, last):  # noqa: ANN001, ANN202
+        n_rows, n_lags = green.shape
+        block = 16
+        w = np.empty((block, n_lags))
+        for r0 in range(0, n_rows, block):
+            nb = min(block, n_rows - r0)
+            for i in range(nb):
+                g = green[r0 + i]
+                w[i, 0] = dt * ((2.0 * g[0] + g[1]) / 6.0)
+                for m in range(1, n_lags - 1):
+                    w[i, m] = dt * ((g[m - 1] + 4.0 * g[m] + g[m + 1]) / 6.0)
+                w[i, n_lags - 1] = dt * ((2.0 * g[n_lags - 1] + g[n_lags - 2]) / 6.0)
+                peak = 0.0
+                for m in range(head, n_lags - 2):
+                    peak = max(peak, abs(w[i, m]))
+                x = (peak if peak > 0.0 else 1.0) / 32000.0
+                mantissa, exponent = math.frexp(x)
+                scale[r0 + i] = math.ldexp(1.0, exponent - 1 if mantissa == 0.5 else exponent)
+                for m in range(head):
+                    first[r0 + i, m] = w[i, m]
+            shape_rows_compiled(
+                w[:nb], head, scale[r0 : r0 + nb], body[r0 : r0 + nb], last[r0 : r0 + nb]
+            )
+
+    return shape_green
+
+
+def shaped16_from_green(green: Real, dt: float) -> WeightRows:
+    """``weight_rows(convolution_weights(green, dt), "shaped16", dt)``, without temporaries."""
+    g = np.asarray(green)
+    n_rows, n_lags = g.shape
+    head = shaped16_head(dt, n_lags)
+    if n_lags < head + 3 or not (g.dtype == np.float64 and g.flags.c_contiguous):
+        from .stepper import convolution_weights
+
+        return weight_rows(convolution_weights(g, dt), "shaped16", dt)
+    if not np.all(np.isfinite(g)):
+        raise ValueError("shaped16: the weights are not all finite")
+    scale = np.empty(n_rows)
+    first = np.empty((n_rows, head))
+    body = np.zeros((n_rows, n_lags), dtype=np.int16)
+    last = np.empty((n_rows, 2))
+    name = "shape_green" if g.flags.writeable else "shape_green_ro"
+    _compiled(name)(g, float(dt), head, scale, first, body, last)
+    return WeightRows(
+        representation="shaped16", head=first, body=body, scale=scale,
+        tail=np.zeros((n_rows, 0), np.float32), last=last,
+        split=np.full(n_rows, head, dtype=np.int64),
+    )  # fmt: skip
+
+
 def shaped16_head(dt: float, n_lags: int) -> int:
     """Lags kept in float64 at the start of a ``"shaped16"`` row: those below 3.2 ms."""
     return max(1, round(SHAPED16_HEAD_S / dt))
@@ -205,11 +267,12 @@ def shaped16_rows(weights: Real, head: int) -> WeightRows:
     if n_lags < head + 3:
         return dataclasses.replace(exact_rows(w), representation="shaped16")
     peak = np.abs(w[:, head:-2]).max(axis=1)
-    exponent = np.ceil(np.log2(np.where(peak > 0.0, peak, 1.0) / SHAPED16_RANGE))
-    scale = np.ldexp(1.0, exponent.astype(np.int64))
+    # The smallest power of two 2^e with peak / 2^e <= 32000, exactly (no logarithm).
+    mantissa, exponent = np.frexp(np.where(peak > 0.0, peak, 1.0) / SHAPED16_RANGE)
+    scale = np.ldexp(1.0, np.where(mantissa == 0.5, exponent - 1, exponent))
     body = np.zeros((n_rows, n_lags), dtype=np.int16)
     last = np.empty((n_rows, 2))
-    _quantiser()(w, head, scale, body, last)
+    _compiled("shape_rows")(w, head, scale, body, last)
     return WeightRows(
         representation="shaped16", head=np.ascontiguousarray(w[:, :head]), body=body,
         scale=scale, tail=np.zeros((n_rows, 0), np.float32), last=last,
@@ -257,13 +320,13 @@ def stack_rows(parts: list[WeightRows] | tuple[WeightRows, ...]) -> WeightRows:
     )  # fmt: skip
 
 
-def _quantiser():  # noqa: ANN202
-    """Return the compiled :func:`shape_rows`: ahead of time if built (:mod:`._aot`), else numba."""
+def _compiled(name: str):  # noqa: ANN202
+    """Return the compiled ``name``: ahead of time if built (:mod:`._aot`), else numba's JIT."""
     from . import _aot
 
     module = _aot.load()
     if module is not None:
-        return module.shape_rows
-    from ._history import _shape_rows
+        return getattr(module, name)
+    from . import _history
 
-    return _shape_rows
+    return getattr(_history, "_" + name.removesuffix("_ro"))

@@ -53,7 +53,7 @@ from ._layout import (  # noqa: F401 - layouts re-used by the N-wheel stepper
     _P_SLEEPER,
     MAX_ITERATIONS,
 )
-from ._weights import REPRESENTATIONS, WeightRows, weight_rows
+from ._weights import REPRESENTATIONS, WeightRows, shaped16_from_green, weight_rows
 from .excitation import Excitation
 from .green_matrix import GreenMatrix
 from .parameters import Contact, Wheel
@@ -250,13 +250,19 @@ class Stepper:
             raise ValueError('weights="mixed" needs tail_float32_after (s)')
         self.weights = weights
         self.tail_float32_after = tail_float32_after
-        self.rail_rows: WeightRows = weight_rows(
-            convolution_weights(green.rail, s.dt), weights, s.dt, split
+        self.rail_rows: WeightRows = (
+            shaped16_from_green(green.rail, s.dt)
+            if weights == "shaped16"
+            else weight_rows(convolution_weights(green.rail, s.dt), weights, s.dt, split)
         )
         self._row_sums = self.rail_rows.row_sums()
         # Without the sleeper output its weights are never read: skip the 32 MB.
         self.sleeper_rows: WeightRows = (
-            weight_rows(convolution_weights(green.sleeper, s.dt), weights, s.dt, split)
+            (
+                shaped16_from_green(green.sleeper, s.dt)
+                if weights == "shaped16"
+                else weight_rows(convolution_weights(green.sleeper, s.dt), weights, s.dt, split)
+            )
             if self.sleeper
             else weight_rows(np.zeros((1, green.sleeper.shape[1])), "exact", s.dt)
         )
