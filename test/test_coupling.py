@@ -9,6 +9,7 @@ the ~280 Hz contact at dt = 0.1 ms; the default dt = 25 us is 4x finer).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -158,7 +159,8 @@ def test_chatter_is_reported():
 @pytest.mark.parametrize("coupling,order", SCHEMES)
 def test_generic_master_is_the_quarter_vehicle_loop(green, coupling, order):
     """The quarter vehicle through the bogie's master loop (model.braking) at one speed."""
-    from wheelrail_ros.model.braking import constant_acceleration, cosimulate_braking
+    from wheelrail_ros.model.braking import cosimulate_braking
+    from wheelrail_ros.model.speed_profile import SpeedProfile
     from wheelrail_ros.model.vehicle_green import single_wheel
 
     a = cosimulate(green, VEHICLE, 0.045, 4 * DT, coupling=coupling, order=order, excitation=FLAT)
@@ -167,6 +169,41 @@ def test_generic_master_is_the_quarter_vehicle_loop(green, coupling, order):
     np.testing.assert_array_equal(b.force[:, 0], a.force)
     np.testing.assert_array_equal(b.sprung_displacement, a.sprung_displacement)
     np.testing.assert_array_equal(b.wheel_load[:, 0], a.wheel_load)
-    with pytest.raises(ValueError, match="stops the wheel at t = 16 s"):
-        cosimulate_braking(single_wheel(green), VEHICLE, 20.0, 4 * DT,
-                           speed=constant_acceleration(24.0, -1.5))  # fmt: skip
+    with pytest.raises(ValueError, match="ends at 1 s, before the end of the run"):
+        cosimulate_braking(single_wheel(green), VEHICLE, 2.0, 4 * DT,
+                           speed=SpeedProfile.constant_acceleration(24.0, -1.5, 1.0))  # fmt: skip
+
+
+def test_braking_quarter_vehicle_in_process(tmp_path):
+    """Braking at 1.5 m/s^2 over a corrugation: the master drives the track's speed."""
+    from wheelrail_ros.model.braking import cosimulate_braking, monolithic_braking
+    from wheelrail_ros.model.excitation import Sine
+    from wheelrail_ros.model.speed_profile import SpeedProfile
+    from wheelrail_ros.model.speed_simulation import speed_rows
+
+    model = parameters.preset("uic60")
+    cheap = dataclasses.replace(CHEAP, memory=0.03)
+    profile = SpeedProfile.constant_acceleration(24.0, -1.5, 0.1)
+    rows = speed_rows(model.track, cheap, (0.0,), profile.range(0.1), cache_dir=tmp_path)
+    corrugation = Sine(wavelength=0.06, amplitude=12e-6)
+    kw = dict(speed=profile, excitation=corrugation, contact=model.contact)
+    ref = monolithic_braking(rows, VEHICLE, 0.1, **kw)
+    assert ref.stable and ref.force.max() > 1.03 * VEHICLE.static_load
+    errors = []
+    for sub in (8, 1):
+        run = cosimulate_braking(rows, VEHICLE, 0.1, sub * DT, coupling="wheel", **kw)
+        errors.append(run.error_against(ref))
+    assert errors[1] < errors[0] < 1e-3
+    # the contact point went where the profile says: x = V0 t + a t^2 / 2
+    from wheelrail_ros.model.bogie_coupling import StepperTrack, run_master
+    from wheelrail_ros.model.braking import PythonQuarter
+
+    track = StepperTrack(rows, parameters.Wheel(VEHICLE.unsprung_mass, VEHICLE.static_load),
+                         model.contact, True, corrugation, initial_speed=24.0)  # fmt: skip
+    side = PythonQuarter(VEHICLE, 4 * DT, True, track.stepper.wheel_displacement)
+    run_master(track, side, VEHICLE.static_load, 250, 4, 4 * DT, coupling="wheel",
+               order="jacobi", speed=lambda t: float(profile.speed(t)))  # fmt: skip
+    assert track.stepper.lead_position == pytest.approx(24.0 * 0.1 - 0.75 * 0.1**2, abs=1e-9)
+    with pytest.raises(ValueError, match="outside the range"):
+        cosimulate_braking(rows, VEHICLE, 0.1, DT,
+                           speed=SpeedProfile.constant_acceleration(24.0, -3.0, 0.1))  # fmt: skip

@@ -24,10 +24,10 @@ from typing import Any
 import numpy as np
 
 from ..model.bogie_coupling import BogieCosimResult, _check, run_master
-from ..model.braking import ConstantAcceleration
 from ..model.coupling import DEFAULT_CONTACT, MAX_FORCE_RATIO, MAX_SEPARATION, _steps
 from ..model.excitation import Excitation, Profile
 from ..model.parameters import Contact, Wheel
+from ..model.speed_profile import SpeedProfile
 from ..model.vehicle import QuarterVehicle
 from .bogie import FMUTrack
 from .build import VEHICLE_COUPLINGS
@@ -98,7 +98,7 @@ def cosimulate_braking_fmi(
     step: float,
     *,
     track_fmu: str | os.PathLike[str],
-    speed: ConstantAcceleration | None = None,
+    speed: SpeedProfile | None = None,
     coupling: str = "wheel",
     order: str = "jacobi",
     profile: Profile | None = None,
@@ -124,8 +124,10 @@ def cosimulate_braking_fmi(
     dt = green.settings.dt if hasattr(green, "settings") else green.dt
     n, sub = _steps(duration, dt, step)
     h = sub * dt
+    v = None
     if speed is not None:
-        speed.check(n * h)
+        speed.check_duration(n * h)
+        v = lambda t: float(speed.speed(t))  # noqa: E731
     wheel = Wheel(vehicle.unsprung_mass, vehicle.static_load)
     slaves: list[_Slave] = []
     with tempfile.TemporaryDirectory(prefix="wheelrail-braking-") as tmp:
@@ -138,8 +140,8 @@ def cosimulate_braking_fmi(
             write_profile_csv(profile_file, profile)
         try:
             slaves.append(_Slave(extract(str(track_fmu), unzipdir=str(tmp_path / "t")), "track"))
-            if speed is not None:
-                slaves[0].set(initial_speed=speed(0.0))
+            if v is not None:
+                slaves[0].set(initial_speed=v(0.0))
             track = FMUTrack(slaves[0], (0.0,), wheel, contact, coupling == "wheel",
                              profile_file, profile)  # fmt: skip
             z0 = float(track.outputs()["wheel_displacement"][0])
@@ -147,7 +149,7 @@ def cosimulate_braking_fmi(
             side = FMUQuarter(slaves[1], vehicle, coupling, z0)
             return run_master(
                 track, side, vehicle.static_load, n, sub, h, coupling=coupling, order=order,
-                speed=speed, max_force_ratio=max_force_ratio, max_separation=max_separation,
+                speed=v, max_force_ratio=max_force_ratio, max_separation=max_separation,
             )  # fmt: skip
         except FMICallException as exc:
             messages = "; ".join(m for s in slaves for m in s.messages) or str(exc)

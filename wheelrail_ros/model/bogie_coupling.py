@@ -123,10 +123,11 @@ class StepperTrack:
         self, green: VehicleGreen, wheel: Wheel, contact: Contact, wheel_inside: bool,
         excitation: Excitation | None = None,
         wheel_excitation: Mapping[int, Excitation] | None = None,
+        initial_speed: float | None = None,
     ) -> None:  # fmt: skip
         self.stepper = VehicleStepper(
             green, wheel, contact, coupling="wheel" if wheel_inside else "displacement",
-            initial="preloaded",
+            initial="preloaded", speed=initial_speed,
         )  # fmt: skip
         self.n = self.stepper.n_wheels
         self.excitation, self.wheel_excitation = excitation, dict(wheel_excitation or {})
@@ -155,8 +156,9 @@ class StepperTrack:
         else:
             z, rate = wheel_displacement[None, :], slope[None, :]
             kwargs["wheel_displacement"] = z + rate * tau[:, None]
-        if speed is not None:
-            kwargs["speed"] = speed[0] + speed[1] * tau
+        if speed is not None:  # the contact point of v + a tau, integrated exactly
+            x0 = self.stepper.lead_position
+            kwargs["position"] = x0 + speed[0] * tau + 0.5 * speed[1] * tau * tau
         r = self.stepper.advance(sub, **kwargs)
         gap = r["rail_displacement"][-1] + r["roughness"][-1] - r["wheel_displacement"][-1]
         return bool(np.any(r["force"] == 0.0)), gap

@@ -5,7 +5,7 @@ The quarter vehicle (:mod:`wheelrail_ros.model.vehicle`) and a one-wheel track
 per step) exchange values at communication points ``t_k = k H`` in the master loop of
 the bogie (:func:`~wheelrail_ros.model.bogie_coupling.run_master`): the same couplings
 (displacement, wheel inside) and orders (Jacobi, Gauss-Seidel), the same divergence
-checks. The speed is prescribed, a profile ``v(t)`` (:func:`constant_acceleration`):
+checks. The speed is prescribed, a :class:`~wheelrail_ros.model.speed_profile.SpeedProfile`:
 the master gives the track, per communication step, the speed linear between
 ``v(t_k)`` and ``v(t_k+1)`` (over FMI: the ``speed`` input and its derivative), so
 the track's contact point follows ``x(t) = x_0 + int v dt`` exactly for a constant
@@ -16,8 +16,6 @@ acceleration, whatever H. The vehicle is vertical only: the speed does not enter
 
 from __future__ import annotations
 
-import dataclasses
-import math
 from typing import Any
 
 import numpy as np
@@ -26,42 +24,11 @@ import numpy.typing as npt
 from .bogie_coupling import BogieCosimResult, StepperTrack, _check, run_master
 from .coupling import DEFAULT_CONTACT, MAX_FORCE_RATIO, MAX_SEPARATION, _steps
 from .excitation import Excitation
-from .parameters import Contact, ParameterError, Wheel
+from .parameters import Contact, Wheel
+from .speed_profile import SpeedProfile
 from .vehicle import QuarterVehicle, hold_propagator, static_state
 
 Real = npt.NDArray[np.float64]
-
-
-@dataclasses.dataclass(frozen=True)
-class ConstantAcceleration:
-    """The speed profile ``v(t) = speed + acceleration t`` (m/s, m/s^2; braking: a < 0)."""
-
-    speed: float
-    acceleration: float
-
-    def __post_init__(self) -> None:
-        if not (math.isfinite(self.speed) and self.speed > 0.0):
-            raise ParameterError(f"the speed must be finite and > 0 m/s, got {self.speed!r}")
-        if not math.isfinite(self.acceleration):
-            raise ParameterError(f"the acceleration must be finite, got {self.acceleration!r}")
-
-    def __call__(self, t: float) -> float:
-        """Return the speed at time t, m/s."""
-        return self.speed + self.acceleration * t
-
-    def check(self, duration: float) -> None:
-        """Refuse a run in which the speed would reach 0 (the wheel stops)."""
-        if self(duration) <= 0.0:
-            stop = self.speed / -self.acceleration
-            raise ParameterError(
-                f"braking at {-self.acceleration:g} m/s^2 from {self.speed:g} m/s stops the "
-                f"wheel at t = {stop:.4g} s, within the {duration:g} s of the run"
-            )
-
-
-def constant_acceleration(speed: float, acceleration: float) -> ConstantAcceleration:
-    """Return the profile of a constant acceleration (braking: ``acceleration < 0``)."""
-    return ConstantAcceleration(float(speed), float(acceleration))
 
 
 class PythonQuarter:
@@ -114,7 +81,7 @@ def cosimulate_braking(
     duration: float,
     step: float,
     *,
-    speed: ConstantAcceleration | None = None,
+    speed: SpeedProfile | None = None,
     coupling: str = "wheel",
     order: str = "jacobi",
     excitation: Excitation | None = None,
@@ -126,8 +93,9 @@ def cosimulate_braking(
     """Co-simulate the quarter vehicle and a one-wheel track at the speed profile ``speed``.
 
     ``green``: what :class:`VehicleStepper` takes for one wheel (a single-wheel
-    :class:`~wheelrail_ros.model.vehicle_green.VehicleGreen` for one speed, or a row
-    provider for a speed range); ``speed=None`` keeps the track's own speed. Per-wheel
+    :class:`~wheelrail_ros.model.vehicle_green.VehicleGreen` for one speed, or
+    :func:`~wheelrail_ros.model.speed_simulation.speed_rows` for the profile's speed
+    range); ``speed=None`` keeps the track's own speed. Per-wheel
     arrays of the result have one column. ``start_at_rest``: the vehicle's wheel starts
     at rest (as :func:`~wheelrail_ros.model.coupling.cosimulate`) rather than with the
     preloaded track wheel's velocity (displacement coupling only).
@@ -135,16 +103,19 @@ def cosimulate_braking(
     _check(coupling, order)
     dt = green.settings.dt if hasattr(green, "settings") else green.dt
     n, sub = _steps(duration, dt, step)
+    v = None
     if speed is not None:
-        speed.check(n * sub * dt)
+        speed.check_duration(n * sub * dt)
+        v = lambda t: float(speed.speed(t))  # noqa: E731
     wheel_inside = coupling == "wheel"
     wheel = Wheel(vehicle.unsprung_mass, vehicle.static_load)
-    track = StepperTrack(green, wheel, contact, wheel_inside, excitation)
+    track = StepperTrack(green, wheel, contact, wheel_inside, excitation,
+                         initial_speed=None if v is None else v(0.0))  # fmt: skip
     v0 = 0.0 if start_at_rest else track.stepper.wheel_velocity
     side = PythonQuarter(vehicle, sub * dt, wheel_inside, track.stepper.wheel_displacement, v0)
     return run_master(
         track, side, vehicle.static_load, n, sub, sub * dt, coupling=coupling, order=order,
-        speed=speed, max_force_ratio=max_force_ratio, max_separation=max_separation,
+        speed=v, max_force_ratio=max_force_ratio, max_separation=max_separation,
     )  # fmt: skip
 
 
@@ -153,7 +124,7 @@ def monolithic_braking(
     vehicle: QuarterVehicle,
     duration: float,
     *,
-    speed: ConstantAcceleration | None = None,
+    speed: SpeedProfile | None = None,
     excitation: Excitation | None = None,
     contact: Contact = DEFAULT_CONTACT,
 ) -> BogieCosimResult:
