@@ -31,11 +31,12 @@ from fmpy.fmi2 import (  # noqa: E402
 from fmpy.validation import validate_fmu  # noqa: E402
 
 from wheelrail_ros.fmi import build as fmu_build  # noqa: E402
+from wheelrail_ros.fmi.track_resource import read_resource  # noqa: E402
 from wheelrail_ros.model import parameters  # noqa: E402
 from wheelrail_ros.model.excitation import Indentation, Profile  # noqa: E402
 from wheelrail_ros.model.green_matrix import GreenMatrixSettings, compute_green_matrix  # noqa: E402
 from wheelrail_ros.model.parameters import Contact, Wheel  # noqa: E402
-from wheelrail_ros.model.stepper import Stepper  # noqa: E402
+from wheelrail_ros.model.stepper import Stepper, convolution_weights  # noqa: E402
 
 CHEAP = GreenMatrixSettings(speed=24, dt=1e-4, memory=0.05, fmax_hz=2000, df_hz=4, nodes=10)
 DT = CHEAP.dt
@@ -264,10 +265,13 @@ def test_model_description(fmu_path, green):
     assert {"binaries/linux64/WheelRailTrack.so", "resources/green.bin",
             "sources/model.c", "sources/fmi2Functions.c", "sources/cosimulation.c",
             "sources/config.h"} <= names  # fmt: skip
-    assert raw[:4] == b"WRGM" and len(raw) == 112 + 16 * 250 * 501
-    assert int.from_bytes(raw[104:108], "little") == zlib.crc32(raw[112:], zlib.crc32(raw[:104]))
-    rail = np.frombuffer(raw, "<f8", count=250 * 501, offset=112).reshape(250, 501)
-    np.testing.assert_array_equal(rail, green.rail)
+    assert raw[:4] == b"WRGM" and int.from_bytes(raw[4:8], "little") == 4
+    assert int.from_bytes(raw[104:108], "little") == zlib.crc32(raw[108:], zlib.crc32(raw[:104]))
+    _, rows = read_resource(raw)  # the weights of the Python stepper, exactly
+    rail, sleeper = rows.stacks
+    np.testing.assert_array_equal(rail.head, convolution_weights(green.rail, DT))
+    np.testing.assert_array_equal(sleeper.head, convolution_weights(green.sleeper, DT))
+    assert rows.n_rows == 250 and rows.n_lags == 501 and rows.kind == 0
 
 
 # ------------------------------------------------------------------ through fmpy.simulate_fmu

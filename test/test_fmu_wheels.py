@@ -137,7 +137,8 @@ def inputs(n, coupling):
     return zr, p0, zw
 
 
-def run_both(version, unzipdir, vehicle, *, coupling, initial, law="hertz", sub=1):
+def run_both(version, unzipdir, vehicle, *, coupling, initial, law="hertz", sub=1,
+             precision="double"):  # fmt: skip
     """Step the FMU (held inputs, `sub` dt per step) and VehicleStepper on the same inputs."""
     n = N_STEPS
     zr, p0, zw = inputs(n, coupling)
@@ -164,7 +165,7 @@ def run_both(version, unzipdir, vehicle, *, coupling, initial, law="hertz", sub=
         loss.append([drv.loss(i) for i in range(2)])
     drv.close()
     py = VehicleStepper(vehicle, list(WHEELS), list(CONTACTS), coupling=coupling,
-                        initial=initial, contact_law=law)  # fmt: skip
+                        initial=initial, contact_law=law, precision=precision)  # fmt: skip
     res = py.advance(n, roughness=zr_h, static_load=p0_h if coupling == "wheel" else None,
                      wheel_displacement=zw_h)  # fmt: skip
     got = np.array(got).reshape(len(got), len(outs), 2)
@@ -291,9 +292,14 @@ def test_libcosim_runs_the_bogie(bogie, workdir):
 # ------------------------------------------------------------------ build and CLI
 
 
+def test_mixed_precision_equals_the_stepper(bogie, workdir):
+    """Float32 far tails (own matrices from 10 ms, cross matrices from lag 1), as PeriodicRows."""
+    path = _strict_build(bogie, workdir / "mixed.fmu", precision="mixed")
+    unzipdir = Path(extract(path, unzipdir=workdir / "mixed"))
+    run_both(2, unzipdir, bogie, coupling="wheel", initial="preloaded", precision="mixed")
+
+
 def test_build_refusals(bogie, tmp_path):
-    with pytest.raises(ValueError, match="mixed"):
-        fmu_build.build_fmu(bogie, tmp_path / "x.fmu", precision="mixed")
     with pytest.raises(ValueError, match="one per wheel"):
         fmu_build.build_fmu(bogie, tmp_path / "x.fmu", wheel=[WHEELS[0]] * 3)
 
@@ -310,6 +316,5 @@ def test_cli_fmu_wheels(bogie, tmp_path, capsys):
     assert {"wheel_0.contact_force", "wheel_1.contact_force"} <= names
     assert cli.main(["fmu", "--green", str(vfile), "--wheels", "0,3", "-o", str(out)]) == 2
     assert "stale" in capsys.readouterr().err
-    assert cli.main(["fmu", "--green", str(vfile), "--wheels", "0,2.5", "--precision", "mixed",
-                     "-o", str(out)]) == 2  # fmt: skip
-    assert "--precision mixed" in capsys.readouterr().err
+    assert cli.main(["fmu", "--wheels", "0,-2.5", "-o", str(out)]) == 2
+    assert "offsets must be finite and >= 0" in capsys.readouterr().err

@@ -35,8 +35,10 @@
 #include "model.h"
 
 #define WR_MAGIC "WRGM"
-#define WR_VERSION 2u         /* one wheel: the rail and the sleeper matrix */
-#define WR_VERSION_WHEELS 3u  /* N wheels: the matrices of VehicleGreen and their pair tables */
+#define WR_VERSION 4u         /* the weight rows and the row provider's tables */
+#ifndef WR_VARYING_SPEED
+#define WR_VARYING_SPEED 0
+#endif
 #define WR_HASH_LEN 64        /* fixed-length ASCII field of the resource header */
 #define WR_CRC_OFFSET 104     /* 4 + 3*4 + 3*8 + 64 bytes, then the CRC-32 and 4 bytes */
 #define WR_HEADER_SIZE 112
@@ -59,6 +61,7 @@ enum {
     VR_IRREGULARITY = 0,
     VR_STATIC_LOAD = 1,
     VR_WHEEL_DISPLACEMENT = 2,
+    VR_SPEED_IN = 5, /* the speed input of a varying-speed FMU (shared) */
     /* Real outputs (per wheel, except the sleeper: one wheel only) */
     VR_CONTACT_FORCE = 10,
     VR_WHEEL_DISPLACEMENT_OUT = 11,
@@ -76,12 +79,15 @@ enum {
     VR_SPEED = 30,
     VR_DT = 31,
     VR_SPACING = 32,
+    VR_SPEED_MIN = 33, /* varying speed: the range */
+    VR_SPEED_MAX = 34,
     /* Integer / enumeration */
     VR_COUPLING = 40,
     VR_CONTACT_LAW = 41,
     VR_INITIAL_STATE = 42,
     VR_N_POSITIONS = 43,
     VR_N_LAGS = 44,
+    VR_SPEED_REJECTIONS = 45, /* varying speed: speed inputs refused */
     /* Boolean: the output (per wheel), and the enumerations again as Booleans (every
      * importer can set a Boolean; OSP libcosim ignores FMI 2 Enumeration variables) */
     VR_CONTACT_LOSS = 50,
@@ -113,19 +119,26 @@ static int decode(uint32_t vr, uint32_t *wheel, uint32_t *kind) {
     *wheel = vr / WR_WHEEL_STRIDE;
     *kind = vr % WR_WHEEL_STRIDE;
     if (*wheel >= NW) return 0;
-    if (*kind == VR_SLEEPER_DISPLACEMENT) return NW == 1;
-    if (*kind == VR_OFFSET) return NW > 1;
-    return *wheel == 0 || per_wheel(*kind);
+    switch (*kind) {
+    case VR_SLEEPER_DISPLACEMENT: return NW == 1 && !WR_VARYING_SPEED;
+    case VR_OFFSET: return NW > 1;
+    case VR_SPEED: return !WR_VARYING_SPEED;
+    case VR_SPEED_IN: case VR_SPEED_MIN: case VR_SPEED_MAX: case VR_SPEED_REJECTIONS:
+        return WR_VARYING_SPEED && *wheel == 0;
+    default: return *wheel == 0 || per_wheel(*kind);
+    }
 }
 
 /* Everything that changes while stepping, without pointers: a snapshot is this
- * struct plus a copy of the force histories. Arrays are per wheel. */
+ * struct plus a copy of the force histories and the past positions. Arrays are per wheel. */
 typedef struct {
     Mode mode;
     double start_time;      /* s, of setupExperiment; time = start_time + step dt */
     int64_t step;           /* steps taken since t = 0 */
     int64_t head;           /* newest force of wheel i is buf_i[head] (and buf_i[head + n_lags]) */
-    int64_t row0;           /* matrix row of the start position */
+    int64_t row0;           /* periodic rows: matrix row of the start position */
+    int64_t xhead;          /* the leading contact point of this step is xs[xhead] */
+    double v_lead;          /* the speed of the last step (the initial speed before), m/s */
     /* wheel displacement, velocity, force, static load, rail */
     double z[NW], v[NW], p[NW], p0[NW], w[NW];
     int contact_loss[NW];   /* P = 0 at a sub-step of the last communication step */
@@ -136,24 +149,64 @@ typedef struct {
     double k_lin[NW], p_ref[NW], d_ref[NW];
     /* inputs and their first time derivatives (valid for the next doStep) */
     double u[NW][WR_N_INPUTS], du[NW][WR_N_INPUTS];
+    double speed_in, dspeed_in; /* the speed input (varying-speed FMU), m/s, and its slope */
+    int64_t speed_rejections;   /* speed inputs outside the range, refused */
 } WRState;
+
+/* A stack of weight rows as model/_history.py's WeightRows: lag m of row r weighs
+ * head[r][m] for m < split[r]; scale[r] body[r][m] (int16) or tail[r][m] (float32) for
+ * split[r] <= m < n_lags - last_w; last[r][m - (n_lags - last_w)] after. Convolution
+ * weights of eq. (40), m/N. */
+typedef struct {
+    size_t n_rows, head_w, body_w, tail_w, last_w;
+    const double *head, *scale, *last;
+    const int16_t *body;
+    const float *tail;
+    const int64_t *split;
+} Rows;
+
+#define WR_MAX_SLOTS 64   /* term slots (lag ranges) of a row provider */
+#define WR_MAX_BLOCKS 16  /* lag blocks of the varying-speed rows */
+#define WR_MAX_SPEEDS 512 /* speeds of their grid */
+
+/* Which rows each receiver/source pair takes per step (model/green_rows.py, speed_rows.py):
+ * term slot l covers the lags lo[l] <= m < hi[l] with coefficient coef times row `row` of
+ * the stack. kind 0: PeriodicRows (one speed, the pair tables of VehicleGreen: row
+ * (n + shift) mod n_rows of matrix pair_index); kind 1: SpeedRows (matrices at the speeds
+ * of a grid on a fixed position grid, bilinear in speed and position, per lag block at the
+ * block's effective speed). */
+typedef struct {
+    int kind;
+    uint32_t n_rows;                  /* rows per matrix: N_g, or N_p of the position grid */
+    uint32_t n_slots, n_speeds, n_blocks;
+    int64_t lo[WR_MAX_SLOTS], hi[WR_MAX_SLOTS];
+    int64_t mid[WR_MAX_BLOCKS];       /* the lag whose effective speed a block takes */
+    double speeds[WR_MAX_SPEEDS];     /* m/s, ascending */
+    int64_t pair_index[NW][NW];       /* periodic: the matrix; speed: the Delta key; -1 */
+    int64_t pair_shift[NW][NW];       /* periodic: the row shift */
+} Provider;
+
+typedef struct {
+    int64_t row[NW][NW][WR_MAX_SLOTS];
+    double coef[NW][NW][WR_MAX_SLOTS];
+} Terms;
 
 typedef struct Weights Weights;
 
 struct Model {
     /* the resource */
     uint32_t n_rows, n_lags;
-    double speed, dt, spacing;
+    double speed, dt, spacing;        /* speed: of the matrix, or the initial speed */
     char hash[WR_HASH_LEN + 1];
-    Weights *wt;                  /* the shared weights these pointers are into */
-    const double *rail_w;         /* n_mat convolution weight matrices, n_rows x n_lags, m/N */
-    const double *sleeper_w;      /* one wheel: the sleeper's, else NULL */
-    size_t split;                 /* rail lags below split are read as doubles, */
-    const float *rail_tail;       /* the rest from this float32 copy (or NULL; one wheel) */
-    double offset[NW];            /* a_i, m behind the leading wheel */
-    int64_t pair_index[NW][NW];   /* matrix of (receiver i, source j); -1: dropped */
-    int64_t pair_shift[NW][NW];   /* its row shift */
-    double *buf;                  /* NW x 2 n_lags force histories, N */
+    Weights *wt;                      /* the shared weights these pointers are into */
+    const Rows *rail;                 /* the rail stack */
+    const Rows *sleeper;              /* one wheel, one speed: the sleeper's, else NULL */
+    const Provider *rows;
+    double offset[NW];                /* a_i, m behind the leading wheel */
+    double *buf;                      /* NW x 2 n_lags force histories, N */
+    double *xs;                       /* n_lags past leading contact points (a ring), m */
+    double *ext;                      /* scratch: n_lags + 2 positions (the preload) */
+    Terms wt_terms;                   /* scratch: the terms of a step */
     /* the optional profile, x (m) increasing, z_r (m) */
     char *profile_file;
     char *resource_dir;
@@ -180,19 +233,6 @@ static Law law_of(const WRState *s, int i) {
 
 
 /* ============================================================== the kernel (stepper.py) */
-
-/* convolution_weights(): per-lag weights of eq. (40), dt (g_{m-1} + 4 g_m + g_{m+1}) / 6
- * inside, one-sided at both ends; same operation order as the numpy expression. */
-static void convolution_weights(const double *green, double *weights, size_t n_rows, size_t n_lags,
-                            double dt) {
-    for (size_t i = 0; i < n_rows; i++) {
-        const double *g = green + i * n_lags;
-        double *w = weights + i * n_lags;
-        w[0] = dt * ((2.0 * g[0] + g[1]) / 6.0);
-        for (size_t m = 1; m + 1 < n_lags; m++) w[m] = dt * ((g[m - 1] + 4.0 * g[m] + g[m + 1]) / 6.0);
-        w[n_lags - 1] = dt * ((2.0 * g[n_lags - 1] + g[n_lags - 2]) / 6.0);
-    }
-}
 
 /* _solve_contact(): the force P for the approach `free` (m) and compliance (m/N),
  * P = law(free - compliance P). Hertz: delta + c C_H delta^1.5 = free is convex and
@@ -383,89 +423,194 @@ static void solve_coupled(int n, const double *f, double comp[][NW], const Law *
     for (int i = 0; i < n; i++) iters[i] += extra;
 }
 
-/* _history(): sum_{m >= 1} w[m] window[m - 1], the known part of eq. (40). Each sub-step
- * streams one matrix row. A single running sum would be bound by the latency of the
- * floating-point add; WR_LANES independent partial sums (added pairwise at the end) let
- * gcc -O3 vectorise the loop without relaxing any floating-point rule. The order of
- * the sum differs from numba's (which reassociates it too): results agree to round-off. */
+/* ---------------------------------------- the history sums (model/_history.py) */
+
+/* sum_k w[k] x[k]: a part of the known sum of eq. (40). Each sub-step streams one weight
+ * row per pair. A single running sum would be bound by the latency of the floating-point
+ * add; WR_LANES independent partial sums (added pairwise at the end) let gcc -O3
+ * vectorise the loop without relaxing any floating-point rule. The order of the sum
+ * differs from numba's (which reassociates it too): results agree to round-off. */
 #define WR_LANES 8
 /* gcc on x86-64 Linux: an AVX2 clone picked at load time (the lanes, hence the result,
  * are the same; -ffp-contract=off keeps FMA out). Halves the instructions per row. */
 #if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
-__attribute__((target_clones("avx2", "default")))
+#define WR_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define WR_CLONES
 #endif
-static double history(const double *restrict w, const double *restrict window, size_t n_lags) {
-    double acc[WR_LANES] = {0.0};
-    size_t m = 1;
-    for (; m + WR_LANES <= n_lags; m += WR_LANES)
-        for (size_t j = 0; j < WR_LANES; j++) acc[j] += w[m + j] * window[m - 1 + j];
-    for (; m < n_lags; m++) acc[0] += w[m] * window[m - 1];
-    for (size_t width = WR_LANES / 2; width > 0; width /= 2)
-        for (size_t j = 0; j < width; j++) acc[j] += acc[j + width];
-    return acc[0];
+#define WR_DOT(name, type)                                                                   \
+    WR_CLONES static double name(const type *restrict w, const double *restrict x, size_t n) { \
+        double acc[WR_LANES] = {0.0};                                                        \
+        size_t k = 0;                                                                        \
+        for (; k + WR_LANES <= n; k += WR_LANES)                                             \
+            for (size_t j = 0; j < WR_LANES; j++) acc[j] += (double)w[k + j] * x[k + j];     \
+        for (; k < n; k++) acc[0] += (double)w[k] * x[k];                                    \
+        for (size_t width = WR_LANES / 2; width > 0; width /= 2)                             \
+            for (size_t j = 0; j < width; j++) acc[j] += acc[j + width];                     \
+        return acc[0];                                                                       \
+    }
+WR_DOT(dot_f64, double)
+WR_DOT(dot_f32, float)
+WR_DOT(dot_i16, int16_t)
+
+static int64_t max64(int64_t a, int64_t b) { return a > b ? a : b; }
+static int64_t min64(int64_t a, int64_t b) { return a < b ? a : b; }
+
+/* history_range(): sum_{lo <= m < hi, m >= 1} W[row, m] window[m - 1], window[m - 1] =
+ * P_{n-m}, for any representation (exact, mixed: float32 tail, shaped16: int16 body). */
+static double history_range(const Rows *w, int64_t n_lags, int64_t row, int64_t lo, int64_t hi,
+                            const double *window) {
+    lo = max64(lo, 1);
+    hi = min64(hi, n_lags);
+    int64_t split = w->split[row], end = n_lags - (int64_t)w->last_w;
+    double total = 0.0;
+    if (min64(hi, split) > lo)
+        total += dot_f64(w->head + row * (int64_t)w->head_w + lo, window + lo - 1,
+                         (size_t)(min64(hi, split) - lo));
+    int64_t a = max64(lo, split), b = min64(hi, end);
+    if (b > a) {
+        if (w->body_w)
+            total += w->scale[row] * dot_i16(w->body + row * (int64_t)w->body_w + a,
+                                             window + a - 1, (size_t)(b - a));
+        else
+            total += dot_f32(w->tail + row * (int64_t)w->tail_w + a, window + a - 1,
+                             (size_t)(b - a));
+    }
+    for (int64_t k = max64(lo, end); k < hi; k++)
+        total += w->last[row * (int64_t)w->last_w + (k - end)] * window[k - 1];
+    return total;
 }
 
-/* The float32 tail of a rail row: sum_j tail[j] window[j], the products in double. */
-#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
-__attribute__((target_clones("avx2", "default")))
-#endif
-static double history_tail(const float *restrict tail, const double *restrict window,
-                           size_t count) {
-    double acc[WR_LANES] = {0.0};
-    size_t j = 0;
-    for (; j + WR_LANES <= count; j += WR_LANES)
-        for (size_t k = 0; k < WR_LANES; k++) acc[k] += (double)tail[j + k] * window[j + k];
-    for (; j < count; j++) acc[0] += (double)tail[j] * window[j];
-    for (size_t width = WR_LANES / 2; width > 0; width /= 2)
-        for (size_t k = 0; k < width; k++) acc[k] += acc[k + width];
-    return acc[0];
+/* The represented weight of lag k of a row (WeightRows.row). */
+static double weight_at(const Rows *w, int64_t n_lags, int64_t row, int64_t k) {
+    int64_t split = w->split[row], end = n_lags - (int64_t)w->last_w;
+    if (k < split) return w->head[row * (int64_t)w->head_w + k];
+    if (k >= end) return w->last[row * (int64_t)w->last_w + (k - end)];
+    if (w->body_w) return (double)w->body[row * (int64_t)w->body_w + k] * w->scale[row];
+    return (double)w->tail[row * (int64_t)w->tail_w + k];
 }
 
-/* Row r of weight matrix q. */
-static const double *weight_row(const Model *m, int64_t q, int64_t r) {
-    return m->rail_w + (q * (int64_t)m->n_rows + r) * (int64_t)m->n_lags;
-}
-
-/* The known part of eq. (40) for row r of matrix q, from the double head and (one wheel,
- * precision mixed) the float32 tail. */
-static double rail_history(const Model *m, int64_t q, int64_t r, const double *window) {
-    const double *w_row = weight_row(m, q, r);
-    if (!m->rail_tail || q != 0) return history(w_row, window, m->n_lags);
-    const size_t split = m->split, count = m->n_lags - split;
-    return history(w_row, window, split) +
-           history_tail(m->rail_tail + r * (int64_t)count, window + split - 1, count);
+/* sum_{lo <= m < hi} W[row, m] (the preloaded start's row sums). */
+static double weight_sum(const Rows *w, int64_t n_lags, int64_t row, int64_t lo, int64_t hi) {
+    double total = 0.0;
+    for (int64_t k = lo; k < hi; k++) total += weight_at(w, n_lags, row, k);
+    return total;
 }
 
 static int64_t wrap(int64_t a, int64_t n) { return ((a % n) + n) % n; }
 
-/* _advance_vehicle() (one wheel: _advance) for one step of dt with the inputs of each
- * wheel at the new time: roughness zr (m), static load p0 (N, coupling wheel), wheel
- * displacement zw (m, coupling displacement). (1) one weight row per receiver/source
- * pair, (2) the known history sums, (3) the wheels and the coupled contact laws, (4) the
- * new state and the ring buffers (one per wheel, sharing the head). */
-static void advance(Model *m, const double *zr, const double *p0, const double *zw) {
+/* ---------------------------------------- the rows of a step (green_rows, speed_rows) */
+
+
+#define WR_SNAP 1e-9 /* speed_rows._SNAP: interpolation weights this close to 0 or 1 snap */
+
+static double snap(double t) { return t < WR_SNAP ? 0.0 : (t > 1.0 - WR_SNAP ? 1.0 : t); }
+
+static double clip01(double t) { return t < 0.0 ? 0.0 : (t > 1.0 ? 1.0 : t); }
+
+/* The terms of one step: periodic rows from the step index `index` (start index + n),
+ * varying-speed rows from the leading contact point x_lead and, per lag block, the point
+ * x_mid[b] where it was mid[b] steps before. */
+static void make_terms(const Model *m, int64_t index, double x_lead, const double *x_mid,
+                       Terms *t) {
+    const Provider *pv = m->rows;
+    const int64_t n_rows = pv->n_rows;
+    for (int i = 0; i < NW; i++)
+        for (int j = 0; j < NW; j++)
+            for (uint32_t l = 0; l < pv->n_slots; l++) t->row[i][j][l] = -1;
+    if (pv->kind == 0) {
+        for (int i = 0; i < NW; i++)
+            for (int j = 0; j < NW; j++) {
+                int64_t q = pv->pair_index[i][j];
+                if (q < 0) continue;
+                t->row[i][j][0] = q * n_rows + wrap(index + pv->pair_shift[i][j], n_rows);
+                t->coef[i][j][0] = 1.0;
+            }
+        return;
+    }
+    const int64_t n_v = pv->n_speeds;
+    int64_t sv[WR_MAX_BLOCKS], sv1[WR_MAX_BLOCKS];
+    double tv[WR_MAX_BLOCKS];
+    for (uint32_t b = 0; b < pv->n_blocks; b++) {
+        double v = (x_lead - x_mid[b]) / ((double)pv->mid[b] * m->dt); /* effective speed */
+        int64_t below = 0; /* searchsorted(speeds, v, "right") */
+        while (below < n_v && pv->speeds[below] <= v) below++;
+        int64_t k = min64(max64(below - 1, 0), max64(0, n_v - 2));
+        double frac = 0.0;
+        if (n_v > 1) frac = clip01((v - pv->speeds[k]) / (pv->speeds[k + 1] - pv->speeds[k]));
+        sv[b] = k;
+        sv1[b] = min64(k + 1, n_v - 1);
+        tv[b] = snap(frac);
+    }
+    const double h = m->spacing / (double)n_rows;
+    for (int i = 0; i < NW; i++) {
+        double g = (x_lead - m->offset[i]) / h;
+        double r0f = floor(g);
+        double tx = snap(g - r0f);
+        int64_t r0 = wrap((int64_t)r0f, n_rows), r1 = (r0 + 1) % n_rows;
+        for (int j = 0; j < NW; j++) {
+            int64_t q = pv->pair_index[i][j];
+            if (q < 0) continue;
+            int64_t base = q * n_v;
+            for (uint32_t b = 0; b < pv->n_blocks; b++) {
+                const int64_t srow[4] = {sv[b], sv[b], sv1[b], sv1[b]};
+                const int64_t prow[4] = {r0, r1, r0, r1};
+                const double ws[4] = {1.0 - tv[b], 1.0 - tv[b], tv[b], tv[b]};
+                const double wx[4] = {1.0 - tx, tx, 1.0 - tx, tx};
+                for (int e = 0; e < 4; e++) {
+                    double c = ws[e] * wx[e];
+                    t->row[i][j][4 * b + e] = c != 0.0 ? (base + srow[e]) * n_rows + prow[e] : -1;
+                    t->coef[i][j][4 * b + e] = c;
+                }
+            }
+        }
+    }
+}
+
+/* The leading contact point `lag` steps before the present one. */
+static double x_back(const Model *m, int64_t lag) {
+    return m->xs[wrap(m->s.xhead - lag, m->n_lags)];
+}
+
+/* _advance_vehicle() for one step of dt with the inputs of each wheel at the new time:
+ * roughness zr (m), static load p0 (N, coupling wheel), wheel displacement zw (m,
+ * coupling displacement), the new leading contact point x_lead (m). (1) the weight terms
+ * of every receiver/source pair, (2) the known history sums, (3) the wheels and the
+ * coupled contact laws, (4) the new state and the ring buffers (one per wheel, sharing
+ * the head). */
+static void advance(Model *m, const double *zr, const double *p0, const double *zw,
+                    double x_lead) {
     WRState *s = &m->s;
-    const int64_t n_lags = m->n_lags, n_rows = m->n_rows;
+    const int64_t n_lags = m->n_lags;
     const double dt = m->dt;
     const int displacement = s->coupling == 1;
+    const Provider *pv = m->rows;
     int64_t n = s->step + 1;
-    int64_t row0 = s->row0 + n;
     int64_t head = s->head;
+    double x_mid[WR_MAX_BLOCKS];
+    for (uint32_t b = 0; b < pv->n_blocks; b++) x_mid[b] = x_back(m, pv->mid[b] - 1);
+    Terms *t = &m->wt_terms;
+    make_terms(m, s->row0 + n, x_lead, x_mid, t);
     double b[NW], amat[NW][NW], comp[NW][NW], zfree[NW], cw[NW], f[NW], p[NW];
     int iters[NW];
     Law laws[NW];
     for (int i = 0; i < NW; i++) {
         double total = 0.0;
         for (int j = 0; j < NW; j++) {
-            int64_t q = m->pair_index[i][j];
-            if (q < 0) {
-                amat[i][j] = 0.0;
-                continue;
+            const double *window = m->buf + 2 * n_lags * j + head; /* [m - 1] = P_j,n-m */
+            double a0 = 0.0;
+            for (uint32_t l = 0; l < pv->n_slots; l++) {
+                int64_t r = t->row[i][j][l];
+                if (r < 0) continue;
+                double c = t->coef[i][j][l];
+                double part = history_range(m->rail, n_lags, r, pv->lo[l], pv->hi[l], window);
+                total += c == 1.0 ? part : c * part;
+                if (pv->lo[l] == 0) {
+                    double w0 = m->rail->head[r * (int64_t)m->rail->head_w];
+                    a0 += c == 1.0 ? w0 : c * w0;
+                }
             }
-            int64_t r = wrap(row0 + m->pair_shift[i][j], n_rows);
-            /* buf_j[head + m - 1] = P_j,n-m */
-            total += rail_history(m, q, r, m->buf + 2 * n_lags * j + head);
-            amat[i][j] = weight_row(m, q, r)[0];
+            amat[i][j] = a0;
         }
         b[i] = total;
     }
@@ -511,12 +656,8 @@ static void advance(Model *m, const double *zr, const double *p0, const double *
     }
     s->head = head;
     s->step = n;
-}
-
-static double row_sum(const double *w, size_t n) {
-    double total = 0.0;
-    for (size_t i = 0; i < n; i++) total += w[i];
-    return total;
+    s->xhead = (s->xhead + 1) % n_lags;
+    m->xs[s->xhead] = x_lead;
 }
 
 /* Contact deflection of wheel i's contact law under `load` (Stepper.hertz_deflection). */
@@ -525,30 +666,59 @@ static double deflection(const WRState *s, int i, double load) {
     return pow((load > 0.0 ? load : 0.0) / s->hertz[i], 2.0 / 3.0);
 }
 
+/* VehicleStepper._row_sums(): sum_m W_ij[m] per pair, the terms of a step whose leading
+ * point is ext[n_lags] (lag k at ext[n_lags - k]) and step index `index`. */
+static void row_sums(Model *m, const double *ext, int64_t index, double sums[][NW]) {
+    const Provider *pv = m->rows;
+    double x_mid[WR_MAX_BLOCKS];
+    for (uint32_t b = 0; b < pv->n_blocks; b++) x_mid[b] = ext[m->n_lags - pv->mid[b]];
+    Terms *t = &m->wt_terms;
+    make_terms(m, index, ext[m->n_lags], x_mid, t);
+    for (int i = 0; i < NW; i++)
+        for (int j = 0; j < NW; j++) {
+            sums[i][j] = 0.0;
+            for (uint32_t l = 0; l < pv->n_slots; l++) {
+                int64_t r = t->row[i][j][l];
+                if (r < 0) continue;
+                sums[i][j] += t->coef[i][j][l] * weight_sum(m->rail, m->n_lags, r, pv->lo[l],
+                                                            pv->hi[l]);
+            }
+        }
+}
+
 /* VehicleStepper.reset() (one wheel: Stepper.reset()): t = 0 at rest (geometric contact,
  * P = 0), or preloaded (every wheel's force history is its P0 over the whole memory, with
- * the static deflections of all wheels together). roughness: z_r under each wheel. */
+ * the static deflections of all wheels together). roughness: z_r under each wheel. The
+ * history before t = 0 is at the initial speed. */
 static void reset_state(Model *m, const double *roughness) {
     WRState *s = &m->s;
-    const size_t n_lags = m->n_lags;
-    memset(m->buf, 0, NW * 2 * n_lags * sizeof(double));
+    const int64_t n_lags = m->n_lags;
+    const double l = s->v_lead * m->dt;
+    memset(m->buf, 0, NW * 2 * (size_t)n_lags * sizeof(double));
     s->step = 0;
     s->head = 0;
+    /* x_{-(n_lags-1)} .. x_0 = start, at the initial speed */
+    for (int64_t k = 0; k < n_lags; k++) m->xs[k] = s->start - l * (double)(n_lags - 1 - k);
+    s->xhead = n_lags - 1;
     for (int i = 0; i < NW; i++) {
         s->z[i] = s->v[i] = s->p[i] = s->w[i] = 0.0;
         s->p0[i] = s->u[i][1];
     }
     if (s->initial == 1) {
         for (int i = 0; i < NW; i++)
-            for (size_t k = 0; k < 2 * n_lags; k++) m->buf[2 * n_lags * i + k] = s->p0[i];
+            for (int64_t k = 0; k < 2 * n_lags; k++) m->buf[2 * n_lags * i + k] = s->p0[i];
+        /* x_{-n_lags} .. x_1: step 0 (now) and step 1 (ahead) */
+        double *ext = m->ext;
+        for (int64_t k = 0; k < n_lags + 2; k++) ext[k] = s->start - l * (double)(n_lags - k);
+        ext[n_lags] = s->start;
+        double now[NW][NW], nxt[NW][NW];
+        row_sums(m, ext, s->row0, now);
+        row_sums(m, ext + 1, s->row0 + 1, nxt);
         for (int i = 0; i < NW; i++) {
             double w0 = 0.0, ahead = 0.0;
             for (int j = 0; j < NW; j++) {
-                int64_t q = m->pair_index[i][j];
-                if (q < 0) continue;
-                int64_t r = s->row0 + m->pair_shift[i][j];
-                w0 += s->p0[j] * row_sum(weight_row(m, q, wrap(r, m->n_rows)), n_lags);
-                ahead += s->p0[j] * row_sum(weight_row(m, q, wrap(r + 1, m->n_rows)), n_lags);
+                w0 += now[i][j] * s->p0[j];
+                ahead += nxt[i][j] * s->p0[j];
             }
             s->w[i] = w0;
             s->p[i] = s->p0[i];
@@ -560,21 +730,21 @@ static void reset_state(Model *m, const double *roughness) {
     for (int i = 0; i < NW; i++) s->contact_loss[i] = s->p[i] == 0.0;
 }
 
-/* Sleeper displacement at the current step (one wheel), computed on demand (it feeds
- * nothing back): the sleeper row's weights against the force history, as
+/* Sleeper displacement at the current step (one wheel, one speed), computed on demand (it
+ * feeds nothing back): the sleeper row's weights against the force history, as
  * Stepper(sleeper=True). */
 static double sleeper_displacement(const Model *m) {
     const WRState *s = &m->s;
-    const size_t n_lags = m->n_lags;
-    if (!m->sleeper_w) return 0.0;
+    const Rows *w = m->sleeper;
+    const int64_t n_lags = m->n_lags;
+    if (!w) return 0.0;
     if (s->step == 0) {
         if (s->initial != 1) return 0.0;
-        return s->p0[0] * row_sum(m->sleeper_w + s->row0 * n_lags, n_lags);
+        return s->p0[0] * weight_sum(w, n_lags, s->row0, 0, n_lags);
     }
     int64_t row = (s->row0 + s->step) % (int64_t)m->n_rows;
-    const double *w_row = m->sleeper_w + row * n_lags;
-    double bs = history(w_row, m->buf + s->head + 1, n_lags);
-    return w_row[0] * s->p[0] + bs;
+    double bs = history_range(w, n_lags, row, 0, n_lags, m->buf + s->head + 1);
+    return w->head[row * (int64_t)w->head_w] * s->p[0] + bs;
 }
 
 /* ============================================================== the resource file */
@@ -586,24 +756,23 @@ static char *join_path(const char *dir, const char *name) {
     return path;
 }
 
-/* The weight matrices are streamed row by row, 32 MB each for the default matrix: on
+/* The weight rows are streamed row by row, 32 MB per matrix for the default one: on
  * Linux ask for transparent huge pages (as numpy does for large arrays), which spares
- * the TLB misses of 4 KB pages. Such a block is made read-only once filled. */
+ * the TLB misses of 4 KB pages. The resource is made read-only once checked. */
 #if defined(__linux__) && defined(MADV_HUGEPAGE)
 #define WR_HUGE ((size_t)2 << 20)
 #endif
 
-static size_t matrix_bytes(size_t count) {
-    size_t bytes = count * sizeof(double);
+static size_t padded_bytes(size_t bytes) {
 #ifdef WR_HUGE
     if (bytes >= WR_HUGE) bytes = (bytes + WR_HUGE - 1) / WR_HUGE * WR_HUGE;
 #endif
     return bytes;
 }
 
-static double *alloc_matrix(size_t count) {
+static unsigned char *alloc_bytes(size_t n) {
 #ifdef WR_HUGE
-    size_t bytes = matrix_bytes(count);
+    size_t bytes = padded_bytes(n);
     if (bytes >= WR_HUGE) {
         void *p = NULL;
         if (posix_memalign(&p, WR_HUGE, bytes) != 0) return NULL;
@@ -611,16 +780,16 @@ static double *alloc_matrix(size_t count) {
         return p;
     }
 #endif
-    return malloc(count * sizeof(double));
+    return malloc(n ? n : 1);
 }
 
 /* Read-only (1) or writable again before free (0): a stray write faults. */
-static void protect_matrix(double *p, size_t count, int read_only) {
+static void protect_bytes(unsigned char *p, size_t n, int read_only) {
 #ifdef WR_HUGE
-    size_t bytes = matrix_bytes(count);
+    size_t bytes = padded_bytes(n);
     if (p && bytes >= WR_HUGE) mprotect(p, bytes, read_only ? PROT_READ : PROT_READ | PROT_WRITE);
 #else
-    (void)p, (void)count, (void)read_only;
+    (void)p, (void)n, (void)read_only;
 #endif
 }
 
@@ -640,14 +809,15 @@ struct Weights {
     struct Weights *next;
     int refs;
     unsigned long long dev, ino, mtime, size; /* the file's identity; 0: not shared */
-    uint32_t n_rows, n_lags, n_mat;
+    uint32_t n_rows, n_lags;
     double speed, dt, spacing;
     char hash[WR_HASH_LEN + 1];
-    double *rail_w, *sleeper_w; /* n_mat rail weight matrices; one wheel: the sleeper's */
-    size_t split;
-    float *rail_tail;
+    unsigned char *bytes; /* the whole resource, read-only once checked */
+    size_t n_bytes;
+    Rows rail, sleeper;
+    int has_sleeper;
+    Provider rows;
     double offset[NW];
-    int64_t pair_index[NW][NW], pair_shift[NW][NW];
 };
 
 #if WR_POSIX
@@ -662,12 +832,10 @@ static Weights *weights_list = NULL;
 
 static void free_weights(Weights *wt) {
     if (!wt) return;
-    size_t count = (size_t)wt->n_rows * wt->n_lags;
-    protect_matrix(wt->rail_w, count * (wt->n_mat ? wt->n_mat : 1), 0);
-    protect_matrix(wt->sleeper_w, count, 0);
-    free(wt->rail_w);
-    free(wt->sleeper_w);
-    free(wt->rail_tail);
+    if (wt->bytes) {
+        protect_bytes(wt->bytes, wt->n_bytes, 0);
+        free(wt->bytes);
+    }
     free(wt);
 }
 
@@ -685,21 +853,67 @@ static void release_weights(Weights *wt) {
     if (last) free_weights(wt);
 }
 
-static int64_t read_i64(const unsigned char *b) {
-    uint64_t v = 0;
-    for (int k = 7; k >= 0; k--) v = v << 8 | b[k];
-    return (int64_t)v;
+/* A cursor over the resource bytes: every section starts 8-byte aligned. */
+typedef struct {
+    const unsigned char *at, *end;
+    int ok;
+} Cursor;
+
+static const void *take(Cursor *c, size_t size) {
+    size_t padded = (size + 7) / 8 * 8;
+    if (!c->ok || (size_t)(c->end - c->at) < padded) {
+        c->ok = 0;
+        return NULL;
+    }
+    const void *p = c->at;
+    c->at += padded;
+    return p;
+}
+
+static int all_finite(const double *a, size_t n) {
+    int finite = 1;
+    for (size_t i = 0; i < n; i++) finite &= isfinite(a[i]) != 0;
+    return finite;
+}
+
+/* One stack of weight rows: its dimensions, then head, body, scale, tail, last, split. */
+static const char *take_rows(Cursor *c, Rows *w, uint32_t n_lags) {
+    const uint32_t *dims = take(c, 24);
+    if (!dims) return "truncated";
+    uint32_t d[5];
+    for (int k = 0; k < 5; k++) d[k] = read_u32((const unsigned char *)dims + 4 * k);
+    w->n_rows = d[0], w->head_w = d[1], w->body_w = d[2], w->tail_w = d[3], w->last_w = d[4];
+    size_t r = w->n_rows;
+    if (r < 1 || w->head_w < 1 || w->head_w > n_lags || (w->body_w && w->body_w != n_lags) ||
+        (w->tail_w && w->tail_w != n_lags) || (w->body_w && w->tail_w) ||
+        (w->last_w != 0 && w->last_w != 2) || w->last_w + 1 > n_lags)
+        return "invalid weight-row dimensions";
+    w->head = take(c, r * w->head_w * 8);
+    w->body = take(c, r * w->body_w * 2);
+    w->scale = take(c, r * 8);
+    w->tail = take(c, r * w->tail_w * 4);
+    w->last = take(c, r * w->last_w * 8);
+    w->split = take(c, r * 8);
+    if (!c->ok) return "truncated";
+    int finite = all_finite(w->head, r * w->head_w) && all_finite(w->scale, r) &&
+                 all_finite(w->last, r * w->last_w);
+    for (size_t k = 0; k < r * w->tail_w; k++) finite &= isfinite(w->tail[k]) != 0;
+    if (!finite) return "non-finite weight";
+    for (size_t k = 0; k < r; k++) {
+        int64_t split = w->split[k];
+        if (split < 1 || split > (int64_t)w->head_w ||
+            (split < (int64_t)(n_lags - w->last_w) && !w->body_w && !w->tail_w))
+            return "invalid split of a weight row";
+    }
+    return NULL;
 }
 
 /* Read resources/green.bin (layout in docs/fmu.md), check it (header, parameter hash,
- * size, CRC-32 of header and data, finite entries, pair tables) and make the weights.
- * Version 2: one wheel, the rail and the sleeper matrix. Version 3: N wheels, the pair
- * tables and the distinct rail matrices of VehicleGreen (no sleeper). */
+ * CRC-32 of everything, sizes, finite weights, tables) and point the weights into it. */
 static Weights *load_weights(const char *path, const LogSink *sink) {
     FILE *f = fopen(path, "rb");
-    double *green = NULL;
-    unsigned char *tables = NULL;
     Weights *wt = calloc(1, sizeof *wt);
+    const char *why = NULL;
     int ok = 0;
     if (!wt) goto done;
     if (!f) {
@@ -710,17 +924,32 @@ static Weights *load_weights(const char *path, const LogSink *sink) {
         LOG_ERROR(sink, "%s: this FMU reads little-endian doubles only", path);
         goto done;
     }
-    unsigned char header[WR_HEADER_SIZE];
-    if (fread(header, 1, WR_HEADER_SIZE, f) != WR_HEADER_SIZE || memcmp(header, WR_MAGIC, 4) != 0) {
+    long size = fseek(f, 0, SEEK_END) == 0 ? ftell(f) : -1;
+    if (size < WR_HEADER_SIZE || fseek(f, 0, SEEK_SET) != 0) {
+        LOG_ERROR(sink, "%s is not a WheelRailTrack Green matrix (bad magic or truncated header)",
+                  path);
+        goto done;
+    }
+    wt->n_bytes = (size_t)size;
+    wt->bytes = alloc_bytes(wt->n_bytes);
+    if (!wt->bytes) {
+        LOG_ERROR(sink, "out of memory for the %ld-byte resource %s", size, path);
+        goto done;
+    }
+    if (fread(wt->bytes, 1, wt->n_bytes, f) != wt->n_bytes) {
+        LOG_ERROR(sink, "%s: read error", path);
+        goto done;
+    }
+    const unsigned char *header = wt->bytes;
+    if (memcmp(header, WR_MAGIC, 4) != 0) {
         LOG_ERROR(sink, "%s is not a WheelRailTrack Green matrix (bad magic or truncated header)",
                   path);
         goto done;
     }
     uint32_t version = read_u32(header + 4);
-    const uint32_t expected_version = NW == 1 ? WR_VERSION : WR_VERSION_WHEELS;
-    if (version != expected_version) {
+    if (version != WR_VERSION) {
         LOG_ERROR(sink, "%s: resource format version %u, this FMU reads version %u", path,
-                  version, expected_version);
+                  version, WR_VERSION);
         goto done;
     }
     wt->n_rows = read_u32(header + 8);
@@ -730,8 +959,6 @@ static Weights *load_weights(const char *path, const LogSink *sink) {
     memcpy(&wt->spacing, header + 32, 8);
     memcpy(wt->hash, header + 40, WR_HASH_LEN);
     wt->hash[WR_HASH_LEN] = '\0';
-    uint32_t stored_crc = read_u32(header + WR_CRC_OFFSET);
-    uint32_t crc = checksum32(0, header, WR_CRC_OFFSET);
     if (wt->n_rows < 1 || wt->n_lags < 2 || !(wt->dt > 0.0) || !(wt->speed > 0.0) ||
         !isfinite(wt->dt) || !isfinite(wt->speed) || !(wt->spacing > 0.0)) {
         LOG_ERROR(sink, "%s: invalid header (N_g %u, N_t %u, speed %g, dt %g)", path, wt->n_rows,
@@ -743,119 +970,109 @@ static Weights *load_weights(const char *path, const LogSink *sink) {
                   wt->hash, WR_PARAMETER_HASH);
         goto done;
     }
-    size_t count = (size_t)wt->n_rows * wt->n_lags;
-    size_t table_bytes = 0;
-    if (NW == 1) {
-        wt->n_mat = 1; /* the rail matrix, then the sleeper matrix */
-    } else {
-        uint32_t n_wheels = read_u32(header + 108);
-        unsigned char head2[8];
-        if (n_wheels != NW || fread(head2, 1, 8, f) != 8) {
-            LOG_ERROR(sink, "%s: a resource for %u wheels, this FMU has %d", path, n_wheels, NW);
-            goto done;
-        }
-        crc = checksum32(crc, header + 108, 4);
-        crc = checksum32(crc, head2, 8);
-        wt->n_mat = read_u32(head2);
-        if (wt->n_mat < 1 || wt->n_mat > NW * NW) {
-            LOG_ERROR(sink, "%s: invalid number of matrices %u", path, wt->n_mat);
-            goto done;
-        }
-        table_bytes = 8 * (NW + 2 * NW * NW);
-        tables = malloc(table_bytes);
-        if (!tables || fread(tables, 1, table_bytes, f) != table_bytes) {
-            LOG_ERROR(sink, "%s: truncated pair tables", path);
-            goto done;
-        }
-        crc = checksum32(crc, tables, table_bytes);
-        for (int i = 0; i < NW; i++) {
-            memcpy(&wt->offset[i], tables + 8 * i, 8);
-            for (int j = 0; j < NW; j++) {
-                wt->pair_index[i][j] = read_i64(tables + 8 * (NW + NW * i + j));
-                wt->pair_shift[i][j] = read_i64(tables + 8 * (NW + NW * NW + NW * i + j));
-                if (wt->pair_index[i][j] < -1 || wt->pair_index[i][j] >= (int64_t)wt->n_mat) {
-                    LOG_ERROR(sink, "%s: pair table names matrix %lld of %u", path,
-                              (long long)wt->pair_index[i][j], wt->n_mat);
-                    goto done;
-                }
-            }
-            if (!isfinite(wt->offset[i]) || wt->offset[i] < 0.0) {
-                LOG_ERROR(sink, "%s: invalid wheel offset %g m", path, wt->offset[i]);
-                goto done;
-            }
-        }
-        table_bytes += 8;
-    }
-    /* one wheel: rail + sleeper; N wheels: n_mat rail matrices */
-    size_t n_blocks = NW == 1 ? 2 : wt->n_mat;
-    long expected = WR_HEADER_SIZE + (long)table_bytes + (long)(n_blocks * count * sizeof(double));
-    if (fseek(f, 0, SEEK_END) != 0 || ftell(f) != expected) {
-        LOG_ERROR(sink, "%s: size does not match %zu matrices of %u x %u (%ld bytes expected)",
-                  path, n_blocks, wt->n_rows, wt->n_lags, expected);
-        goto done;
-    }
-    fseek(f, WR_HEADER_SIZE + (long)table_bytes, SEEK_SET);
-    green = malloc(count * sizeof(double));
-    wt->rail_w = alloc_matrix(count * wt->n_mat);
-    if (NW == 1) wt->sleeper_w = alloc_matrix(count);
-    if (!green || !wt->rail_w || (NW == 1 && !wt->sleeper_w)) {
-        LOG_ERROR(sink, "out of memory for %zu Green matrices of %u x %u", n_blocks, wt->n_rows,
-                  wt->n_lags);
-        goto done;
-    }
-    int finite = 1;
-    for (size_t k = 0; k < n_blocks; k++) {
-        double *weights = NW == 1 && k == 1 ? wt->sleeper_w : wt->rail_w + k * count;
-        if (fread(green, sizeof(double), count, f) != count) {
-            LOG_ERROR(sink, "%s: read error", path);
-            goto done;
-        }
-        crc = checksum32(crc, green, count * sizeof(double));
-        for (size_t i = 0; i < count; i++) finite &= isfinite(green[i]) != 0;
-        convolution_weights(green, weights, wt->n_rows, wt->n_lags, wt->dt);
-    }
+    uint32_t stored_crc = read_u32(header + WR_CRC_OFFSET);
+    uint32_t crc = checksum32(0, header, WR_CRC_OFFSET);
+    crc = checksum32(crc, header + WR_CRC_OFFSET + 4, wt->n_bytes - WR_CRC_OFFSET - 4);
     if (crc != stored_crc) {
         LOG_ERROR(sink, "%s: data checksum mismatch (CRC-32 %08x, the header says %08x): the "
                   "resource is damaged", path, (unsigned)crc, (unsigned)stored_crc);
         goto done;
     }
-    if (!finite) {
-        LOG_ERROR(sink, "%s: non-finite matrix entry", path);
+    uint32_t n_wheels = read_u32(header + 108);
+    if (n_wheels != NW) {
+        LOG_ERROR(sink, "%s: a resource for %u wheels, this FMU has %d", path, n_wheels, NW);
         goto done;
     }
-    if (NW == 1) { /* the single wheel's pair table */
-        wt->offset[0] = 0.0;
-        wt->pair_index[0][0] = 0;
-        wt->pair_shift[0][0] = 0;
+    Cursor c = {wt->bytes + WR_HEADER_SIZE, wt->bytes + wt->n_bytes, 1};
+    Provider *pv = &wt->rows;
+    const unsigned char *meta = take(&c, 24);
+    uint32_t n_stacks = 0;
+    if (meta) {
+        pv->kind = (int)read_u32(meta);
+        n_stacks = read_u32(meta + 4);
+        pv->n_slots = read_u32(meta + 8);
+        pv->n_speeds = read_u32(meta + 12);
+        pv->n_blocks = read_u32(meta + 16);
     }
-    if (WR_TAIL_FLOAT32_AFTER >= 0.0 && NW == 1) {
-        /* The far tail as float32: the doubles rail_w holds there are rounded to the same
-         * values, so the preload and every sum see one set of weights (Stepper's
-         * tail_float32_after). */
-        double k = floor(WR_TAIL_FLOAT32_AFTER / wt->dt + 0.5);
-        wt->split = k < 1.0 ? 1 : (k > wt->n_lags ? wt->n_lags : (size_t)k);
-        size_t tail = wt->n_lags - wt->split;
-        wt->rail_tail = tail ? malloc((size_t)wt->n_rows * tail * sizeof(float)) : NULL;
-        if (tail && !wt->rail_tail) {
-            LOG_ERROR(sink, "out of memory for the float32 tail of the weights");
-            goto done;
+    pv->n_rows = wt->n_rows;
+    if (!c.ok || pv->kind < 0 || pv->kind > 1 || n_stacks < 1 || n_stacks > 2 ||
+        pv->n_slots < 1 || pv->n_slots > WR_MAX_SLOTS || pv->n_blocks > WR_MAX_BLOCKS ||
+        pv->n_speeds < 1 || pv->n_speeds > WR_MAX_SPEEDS ||
+        (pv->kind == 0 && (pv->n_slots != 1 || pv->n_blocks != 0)) ||
+        (pv->kind == 1 && (pv->n_slots != 4 * pv->n_blocks || n_stacks != 1)) ||
+        (n_stacks == 2 && NW != 1) || pv->kind != WR_VARYING_SPEED) {
+        why = "invalid row-provider header (or the rows of another kind of FMU)";
+        goto bad;
+    }
+    const double *offsets = take(&c, NW * 8);
+    const int64_t *index = take(&c, NW * NW * 8), *shift = take(&c, NW * NW * 8);
+    const int64_t *lo = take(&c, pv->n_slots * 8), *hi = take(&c, pv->n_slots * 8);
+    const int64_t *mid = take(&c, pv->n_blocks * 8);
+    const double *speeds = take(&c, pv->n_speeds * 8);
+    if (!c.ok) {
+        why = "truncated tables";
+        goto bad;
+    }
+    if ((why = take_rows(&c, &wt->rail, wt->n_lags)) != NULL) goto bad;
+    wt->has_sleeper = n_stacks == 2;
+    if (wt->has_sleeper && (why = take_rows(&c, &wt->sleeper, wt->n_lags)) != NULL) goto bad;
+    if (c.at != c.end) {
+        why = "size does not match its tables";
+        goto bad;
+    }
+    size_t n_mat = wt->rail.n_rows / wt->n_rows;
+    if (n_mat * wt->n_rows != wt->rail.n_rows || (wt->has_sleeper && wt->sleeper.n_rows != wt->n_rows)) {
+        why = "the weight rows are not whole matrices";
+        goto bad;
+    }
+    size_t n_keys = pv->kind == 0 ? n_mat : n_mat / pv->n_speeds;
+    for (int i = 0; i < NW; i++) {
+        wt->offset[i] = offsets[i];
+        if (!isfinite(offsets[i]) || offsets[i] < 0.0) {
+            why = "invalid wheel offset";
+            goto bad;
         }
-        for (size_t i = 0; i < wt->n_rows; i++) {
-            double *w = wt->rail_w + i * wt->n_lags;
-            for (size_t j = wt->split; j < wt->n_lags; j++) {
-                float fl = (float)w[j];
-                w[j] = (double)fl;
-                if (tail) wt->rail_tail[i * tail + (j - wt->split)] = fl;
+        for (int j = 0; j < NW; j++) {
+            pv->pair_index[i][j] = index[NW * i + j];
+            pv->pair_shift[i][j] = shift[NW * i + j];
+            if (pv->pair_index[i][j] < -1 || pv->pair_index[i][j] >= (int64_t)n_keys) {
+                why = "a pair table names a matrix that is not there";
+                goto bad;
             }
         }
     }
-    protect_matrix(wt->rail_w, count * wt->n_mat, 1);
-    protect_matrix(wt->sleeper_w, count, 1);
+    for (uint32_t l = 0; l < pv->n_slots; l++) {
+        pv->lo[l] = lo[l], pv->hi[l] = hi[l];
+        if (lo[l] < 0 || hi[l] <= lo[l] || hi[l] > (int64_t)wt->n_lags) {
+            why = "invalid lag range of a term slot";
+            goto bad;
+        }
+    }
+    for (uint32_t b = 0; b < pv->n_blocks; b++) {
+        pv->mid[b] = mid[b];
+        if (mid[b] < 1 || mid[b] >= (int64_t)wt->n_lags) {
+            why = "invalid lag of a block";
+            goto bad;
+        }
+    }
+    for (uint32_t k = 0; k < pv->n_speeds; k++) {
+        pv->speeds[k] = speeds[k];
+        if (!(speeds[k] > 0.0) || !isfinite(speeds[k]) || (k && !(speeds[k] > speeds[k - 1]))) {
+            why = "invalid speed grid";
+            goto bad;
+        }
+    }
+    if (pv->kind == 1 && n_keys * pv->n_speeds != n_mat) {
+        why = "the matrices do not fill the speed grid";
+        goto bad;
+    }
+    protect_bytes(wt->bytes, wt->n_bytes, 1);
     ok = 1;
+    goto done;
+bad:
+    LOG_ERROR(sink, "%s: %s", path, why);
 done:
     if (f) fclose(f);
-    free(green);
-    free(tables);
     if (!ok) {
         free_weights(wt);
         wt = NULL;
@@ -911,16 +1128,15 @@ static int load_green(Model *m, const char *resource_dir) {
     m->dt = wt->dt;
     m->spacing = wt->spacing;
     memcpy(m->hash, wt->hash, sizeof m->hash);
-    m->rail_w = wt->rail_w;
-    m->sleeper_w = wt->sleeper_w;
-    m->split = wt->split;
-    m->rail_tail = wt->rail_tail;
+    m->rail = &wt->rail;
+    m->sleeper = wt->has_sleeper ? &wt->sleeper : NULL;
+    m->rows = &wt->rows;
     memcpy(m->offset, wt->offset, sizeof m->offset);
-    memcpy(m->pair_index, wt->pair_index, sizeof m->pair_index);
-    memcpy(m->pair_shift, wt->pair_shift, sizeof m->pair_shift);
     m->buf = calloc(NW * 2 * (size_t)m->n_lags, sizeof(double));
-    if (!m->buf) LOG_ERROR(m->sink, "out of memory for the force history");
-    return m->buf != NULL;
+    m->xs = calloc((size_t)m->n_lags, sizeof(double));
+    m->ext = calloc((size_t)m->n_lags + 2, sizeof(double));
+    if (!m->buf || !m->xs || !m->ext) LOG_ERROR(m->sink, "out of memory for the force history");
+    return m->buf && m->xs && m->ext;
 }
 
 /* ============================================================== the profile */
@@ -1072,6 +1288,7 @@ void model_reset(Model *m) {
     s->coupling = WR_DEFAULT_COUPLING;
     s->law = WR_DEFAULT_CONTACT_LAW;
     s->initial = WR_DEFAULT_INITIAL_STATE;
+    s->speed_in = WR_DEFAULT_SPEED;
     free(m->profile_file);
     m->profile_file = copy_string(WR_DEFAULT_PROFILE_FILE);
     free_profile(m);
@@ -1103,6 +1320,8 @@ void model_free(Model *m) {
     if (!m) return;
     release_weights(m->wt);
     free(m->buf);
+    free(m->xs);
+    free(m->ext);
     free(m->profile_file);
     free(m->resource_dir);
     free_profile(m);
@@ -1127,9 +1346,16 @@ static int inputs_finite(const Model *m) {
     return 1;
 }
 
-/* Track position of wheel i's contact point after `step` steps, m. */
+/* Track position of wheel i's contact point after `step` steps at the matrix's speed, m
+ * (periodic rows; the varying-speed FMU integrates its speed input). */
 static double position_at(const Model *m, int i, int64_t step) {
     return m->s.start + (double)step * (m->speed * m->dt) - m->offset[i];
+}
+
+/* The speed range of a varying-speed FMU, with the stepper's relative slack. */
+static int speed_in_range(const Model *m, double v) {
+    const Provider *pv = m->rows;
+    return v >= pv->speeds[0] * (1.0 - 1e-9) && v <= pv->speeds[pv->n_speeds - 1] * (1.0 + 1e-9);
 }
 
 /* Check the parameters, derive the linear law's reference, load the profile and build
@@ -1162,12 +1388,22 @@ static Status initial_state(Model *m) {
         }
     double step_length = m->speed * m->dt;
     double k = s->start / step_length;
-    if (!isfinite(s->start) || fabs(k - round(k)) > 1e-6) {
+    if (m->rows->kind == 0 && (!isfinite(s->start) || fabs(k - round(k)) > 1e-6)) {
         LOG_ERROR(m->sink, "start_position %.17g m must be a multiple of the step V dt = %.6g m "
                   "(nearest: %.6g m)", s->start, step_length, round(k) * step_length);
         return STATUS_ERROR;
     }
-    s->row0 = wrap((int64_t)llround(k), m->n_rows);
+    if (!isfinite(s->start)) {
+        LOG_ERROR(m->sink, "start_position must be finite, got %g", s->start);
+        return STATUS_ERROR;
+    }
+    s->row0 = m->rows->kind == 0 ? wrap((int64_t)llround(k), m->n_rows) : 0;
+    if (m->rows->kind == 1 && (!isfinite(s->speed_in) || !speed_in_range(m, s->speed_in))) {
+        LOG_ERROR(m->sink, "speed %g m/s at initialization is outside the range [%g, %g] m/s",
+                  s->speed_in, m->rows->speeds[0], m->rows->speeds[m->rows->n_speeds - 1]);
+        return STATUS_ERROR;
+    }
+    s->v_lead = m->rows->kind == 0 ? m->speed : s->speed_in;
     if (!load_profile(m, m->profile_file)) return STATUS_ERROR;
     for (int i = 0; i < NW; i++)
         if (!profile_covers(m, position_at(m, i, 0))) {
@@ -1262,6 +1498,29 @@ Status model_do_step(Model *m, double current_time, double h) {
     }
     int64_t n = (int64_t)n_sub;
     if (!inputs_finite(m)) return STATUS_ERROR;
+    const int varying = m->rows->kind == 1;
+    /* the leading contact point: on the matrix's grid, or the speed input integrated by
+     * the trapezoidal rule from the present speed (VehicleStepper.trajectory) */
+    const double l = m->speed * dt, x0 = m->xs[s->xhead], v0 = s->v_lead;
+    double x_end = s->start + (double)(s->step + n) * l;
+    if (varying) {
+        double v_first = s->speed_in + s->dspeed_in * dt;
+        double v_last = s->speed_in + s->dspeed_in * (n_sub * dt);
+        if (!isfinite(s->dspeed_in) || !isfinite(v_last) || !speed_in_range(m, v_first) ||
+            !speed_in_range(m, v_last)) {
+            LOG_ERROR(m->sink, "doStep: the speed %g to %g m/s over the step leaves the range "
+                      "[%g, %g] m/s; nothing was advanced", v_first, v_last, m->rows->speeds[0],
+                      m->rows->speeds[m->rows->n_speeds - 1]);
+            return STATUS_ERROR;
+        }
+        double c = 0.0, v_prev = v0;
+        for (int64_t k = 1; k <= n; k++) {
+            double v = s->speed_in + s->dspeed_in * ((double)k * dt);
+            c += 0.5 * dt * (v_prev + v);
+            v_prev = v;
+        }
+        x_end = x0 + c;
+    }
     /* the inputs are linear over the step: check both ends before touching the state */
     for (int i = 0; i < NW; i++) {
         double p0_end = s->u[i][1] + s->du[i][1] * (n_sub * dt);
@@ -1275,7 +1534,7 @@ Status model_do_step(Model *m, double current_time, double h) {
             LOG_ERROR(m->sink, "doStep: an extrapolated input is not finite; nothing was advanced");
             return STATUS_ERROR;
         }
-        double x_first = position_at(m, i, s->step + 1), x_last = position_at(m, i, s->step + n);
+        double x_first = x0 - m->offset[i], x_last = x_end - m->offset[i];
         if (!profile_covers(m, x_first) || !profile_covers(m, x_last)) {
             Name wheel = wheel_var(i, "");
             LOG_ERROR(m->sink, "doStep: %spositions %g to %g m leave the profile [%g, %g] m; "
@@ -1286,19 +1545,32 @@ Status model_do_step(Model *m, double current_time, double h) {
     }
     for (int i = 0; i < NW; i++) s->contact_loss[i] = 0;
     double zr[NW], p0[NW], zw[NW];
+    double c = 0.0, v_prev = v0;
     for (int64_t k = 1; k <= n; k++) {
         double tau = (double)k * dt; /* time since the communication point */
+        double x_lead;
+        if (varying) {
+            double v = s->speed_in + s->dspeed_in * tau;
+            c += 0.5 * dt * (v_prev + v);
+            v_prev = v;
+            x_lead = x0 + c;
+        } else {
+            x_lead = s->start + (double)(s->step + 1) * l;
+        }
         for (int i = 0; i < NW; i++) {
             zr[i] = s->u[i][0] + s->du[i][0] * tau;
-            if (m->n_profile) zr[i] = zr[i] + profile_at(m, position_at(m, i, s->step + 1));
+            if (m->n_profile) zr[i] = zr[i] + profile_at(m, x_lead - m->offset[i]);
             p0[i] = s->u[i][1] + s->du[i][1] * tau;
             zw[i] = s->u[i][2] + s->du[i][2] * tau;
         }
-        advance(m, zr, p0, zw);
+        advance(m, zr, p0, zw, x_lead);
         memcpy(m->zr_last, zr, sizeof zr);
     }
+    /* the speed the next step starts from, as the stepper takes it: from the positions */
+    s->v_lead = varying ? (x_back(m, 0) - x_back(m, 1)) / dt : s->v_lead;
     /* a derivative is valid for one step only (and is cleared by setting the input) */
     memset(s->du, 0, sizeof s->du);
+    s->dspeed_in = 0.0;
     return diverged(m);
 }
 
@@ -1319,9 +1591,10 @@ VariableType model_variable_type(uint32_t vr) {
     case VR_SLEEPER_DISPLACEMENT: case VR_POSITION: case VR_WHEEL_VELOCITY: case VR_OFFSET:
     case VR_WHEEL_MASS: case VR_HERTZ_CONSTANT: case VR_LINEAR_STIFFNESS:
     case VR_START_POSITION: case VR_SPEED: case VR_DT: case VR_SPACING:
+    case VR_SPEED_IN: case VR_SPEED_MIN: case VR_SPEED_MAX:
         return TYPE_FLOAT64;
     case VR_COUPLING: case VR_CONTACT_LAW: case VR_INITIAL_STATE: return TYPE_ENUMERATION;
-    case VR_N_POSITIONS: case VR_N_LAGS: return TYPE_INT32;
+    case VR_N_POSITIONS: case VR_N_LAGS: case VR_SPEED_REJECTIONS: return TYPE_INT32;
     case VR_CONTACT_LOSS: case VR_WHEEL_INSIDE: case VR_PRELOADED: case VR_LINEAR_CONTACT:
         return TYPE_BOOLEAN;
     case VR_PROFILE_FILE: case VR_PARAMETER_HASH: return TYPE_STRING;
@@ -1360,7 +1633,7 @@ Status model_get_float64(Model *m, uint32_t vr, double *value) {
     const WRState *s = &m->s;
     uint32_t i, k;
     if (!decode(vr, &i, &k)) return bad_vr(m, "getReal", vr);
-    if (k >= VR_CONTACT_FORCE && k <= VR_WHEEL_VELOCITY) {
+    if ((k >= VR_CONTACT_FORCE && k <= VR_WHEEL_VELOCITY) || k == VR_POSITION) {
         Status status = current(m);
         if (status > STATUS_WARNING) return status;
     }
@@ -1372,7 +1645,10 @@ Status model_get_float64(Model *m, uint32_t vr, double *value) {
     case VR_WHEEL_DISPLACEMENT_OUT: *value = s->z[i]; break;
     case VR_RAIL_DISPLACEMENT: *value = s->w[i]; break;
     case VR_SLEEPER_DISPLACEMENT: *value = sleeper_displacement(m); break;
-    case VR_POSITION: *value = position_at(m, (int)i, s->step); break;
+    case VR_POSITION: *value = m->xs[s->xhead] - m->offset[i]; break;
+    case VR_SPEED_IN: *value = s->speed_in; break;
+    case VR_SPEED_MIN: *value = m->rows->speeds[0]; break;
+    case VR_SPEED_MAX: *value = m->rows->speeds[m->rows->n_speeds - 1]; break;
     case VR_WHEEL_VELOCITY: *value = s->v[i]; break;
     case VR_OFFSET: *value = m->offset[i]; break;
     case VR_WHEEL_MASS: *value = s->mass[i]; break;
@@ -1402,13 +1678,28 @@ Status model_set_float64(Model *m, uint32_t vr, double value) {
         s->du[i][k] = 0.0;
         m->stale = 1;
         return input_range(m, i, k, value);
+    case VR_SPEED_IN:
+        /* as the node: a speed outside the range is refused (logged, counted), the FMU
+         * keeps the last one it took */
+        if (!isfinite(value) || !speed_in_range(m, value)) {
+            s->speed_rejections++;
+            LOG_WARNING(m->sink, "speed %g m/s is outside the range [%g, %g] m/s of the Green "
+                        "matrices: refused (%lld so far), the FMU keeps %g m/s", value,
+                        m->rows->speeds[0], m->rows->speeds[m->rows->n_speeds - 1],
+                        (long long)s->speed_rejections, s->speed_in);
+            return STATUS_WARNING;
+        }
+        s->speed_in = value;
+        s->dspeed_in = 0.0;
+        m->stale = 1;
+        return STATUS_OK;
     case VR_WHEEL_MASS: target = &s->mass[i], name = "wheel_mass"; break;
     case VR_HERTZ_CONSTANT: target = &s->hertz[i], name = "hertz_constant"; break;
     case VR_LINEAR_STIFFNESS: target = &s->k_lin_param[i], name = "linear_stiffness"; break;
     case VR_START_POSITION: target = &s->start, name = "start_position"; break;
     case VR_CONTACT_FORCE: case VR_WHEEL_DISPLACEMENT_OUT: case VR_RAIL_DISPLACEMENT:
     case VR_SLEEPER_DISPLACEMENT: case VR_POSITION: case VR_WHEEL_VELOCITY: case VR_OFFSET:
-    case VR_SPEED: case VR_DT: case VR_SPACING:
+    case VR_SPEED: case VR_DT: case VR_SPACING: case VR_SPEED_MIN: case VR_SPEED_MAX:
         LOG_ERROR(m->sink, "setReal: value reference %u is an output or a constant", vr);
         return STATUS_ERROR;
     default: return bad_vr(m, "setReal", vr);
@@ -1421,7 +1712,7 @@ Status model_set_float64(Model *m, uint32_t vr, double value) {
 
 Status model_set_input_derivative(Model *m, uint32_t vr, int order, double value) {
     uint32_t i, k;
-    if (!decode(vr, &i, &k) || k > VR_WHEEL_DISPLACEMENT) {
+    if (!decode(vr, &i, &k) || (k > VR_WHEEL_DISPLACEMENT && k != VR_SPEED_IN)) {
         LOG_ERROR(m->sink, "setRealInputDerivatives: value reference %u is not a Real input", vr);
         return STATUS_ERROR;
     }
@@ -1429,7 +1720,10 @@ Status model_set_input_derivative(Model *m, uint32_t vr, int order, double value
         LOG_ERROR(m->sink, "setRealInputDerivatives: only order 1 is supported, got %d", order);
         return STATUS_ERROR;
     }
-    m->s.du[i][k] = value;
+    if (k == VR_SPEED_IN)
+        m->s.dspeed_in = value;
+    else
+        m->s.du[i][k] = value;
     return STATUS_OK;
 }
 
@@ -1440,6 +1734,10 @@ Status model_get_integer(Model *m, uint32_t vr, int64_t *value) {
     case VR_INITIAL_STATE: *value = m->s.initial; break;
     case VR_N_POSITIONS: *value = (int)m->n_rows; break;
     case VR_N_LAGS: *value = (int)m->n_lags; break;
+    case VR_SPEED_REJECTIONS:
+        if (!WR_VARYING_SPEED) return bad_vr(m, "getInteger", vr);
+        *value = m->s.speed_rejections;
+        break;
     default: return bad_vr(m, "getInteger", vr);
     }
     return STATUS_OK;
@@ -1452,8 +1750,8 @@ Status model_set_integer(Model *m, uint32_t vr, int64_t value) {
     case VR_COUPLING: target = &m->s.coupling; break;
     case VR_CONTACT_LAW: target = &m->s.law; break;
     case VR_INITIAL_STATE: target = &m->s.initial; break;
-    case VR_N_POSITIONS: case VR_N_LAGS:
-        LOG_ERROR(m->sink, "setInteger: value reference %u is a constant", vr);
+    case VR_N_POSITIONS: case VR_N_LAGS: case VR_SPEED_REJECTIONS:
+        LOG_ERROR(m->sink, "setInteger: value reference %u is a constant or an output", vr);
         return STATUS_ERROR;
     default: return bad_vr(m, "setInteger", vr);
     }
@@ -1533,11 +1831,16 @@ Status model_set_string(Model *m, uint32_t vr, const char *value) {
  * binary (cosimulation.c adds a version, the FMU's token and a checksum when serializing). */
 static size_t history_bytes(const Model *m) { return NW * 2 * (size_t)m->n_lags * sizeof(double); }
 
-size_t model_state_size(const Model *m) { return sizeof(WRState) + history_bytes(m); }
+static size_t positions_bytes(const Model *m) { return (size_t)m->n_lags * sizeof(double); }
+
+size_t model_state_size(const Model *m) {
+    return sizeof(WRState) + history_bytes(m) + positions_bytes(m);
+}
 
 void model_state_save(const Model *m, unsigned char *bytes) {
     memcpy(bytes, &m->s, sizeof(WRState));
     memcpy(bytes + sizeof(WRState), m->buf, history_bytes(m));
+    memcpy(bytes + sizeof(WRState) + history_bytes(m), m->xs, positions_bytes(m));
 }
 
 Status model_state_restore(Model *m, const unsigned char *bytes, size_t size) {
@@ -1555,6 +1858,7 @@ Status model_state_restore(Model *m, const unsigned char *bytes, size_t size) {
     }
     m->s = s;
     memcpy(m->buf, bytes + sizeof(WRState), history_bytes(m));
+    memcpy(m->xs, bytes + sizeof(WRState) + history_bytes(m), positions_bytes(m));
     m->stale = s.mode == MODE_INSTANTIATED || s.mode == MODE_INITIALIZATION;
     m->diverged = 0;
     return STATUS_OK;

@@ -226,8 +226,6 @@ def _run_fmu(args: argparse.Namespace) -> int:
             matrix, _ = green_matrix.cached_green_matrix(model.track, settings, progress=progress)
     wheels = args.wheels or (0.0,)
     if len(wheels) > 1:
-        if args.precision != "float64":
-            raise CLIError("--precision mixed is for one wheel; drop it with --wheels")
         matrix = _vehicle_matrix(args, matrix, wheels)
     out = fmu_build.build_fmu(
         matrix,

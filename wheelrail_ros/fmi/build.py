@@ -58,11 +58,12 @@ from ..model.vehicle_green import VehicleGreen
 from .track_resource import (
     MAX_WHEELS,
     MODEL_IDENTIFIER,
-    parameter_hash,
-    vehicle_parameter_hash,
+    resource_hash,
+    single_wheel_rows,
+    speed_rows,
+    vehicle_rows,
     wheel_model_description,
-    write_green_resource,
-    write_vehicle_resource,
+    write_resource,
 )
 
 COUPLINGS = ("wheel", "displacement")  # the track's coupling enumeration, in value order
@@ -228,6 +229,7 @@ def build_fmu(
     coupling: str = "wheel",
     initial: str = "preloaded",
     contact_law: str = "hertz",
+    initial_speed: float | None = None,
 ) -> Path:
     """Build ``WheelRailTrack.fmu`` (co-simulation) for a Green matrix, one wheel or N.
 
@@ -291,19 +293,30 @@ def build_fmu(
         if value not in choices:
             raise ValueError(f"{name} must be one of {', '.join(choices)}, got {value!r}")
     tail_after = MIXED_TAIL_AFTER_S if precision == "mixed" else -1.0
-    if isinstance(green_path_or_matrix, (GreenMatrix, VehicleGreen)):
+    if isinstance(green_path_or_matrix, (GreenMatrix, VehicleGreen)) or hasattr(
+        green_path_or_matrix, "speeds"
+    ):
         green = green_path_or_matrix
     else:
         green = load_green_matrix(green_path_or_matrix)  # GreenMatrixFileError is a ValueError
-    n_wheels = len(green.offsets) if isinstance(green, VehicleGreen) else 1
-    if isinstance(green, VehicleGreen):
-        if not 2 <= n_wheels <= MAX_WHEELS:
+    if isinstance(green, GreenMatrix):
+        rows = single_wheel_rows(green, MIXED_TAIL_AFTER_S if precision == "mixed" else None)
+    elif isinstance(green, VehicleGreen):
+        if not 2 <= len(green.offsets) <= MAX_WHEELS:
             raise ValueError(
-                f"an FMU for several wheels takes 2 to {MAX_WHEELS} wheels, got {n_wheels} "
-                "(one wheel: give its GreenMatrix)"
+                f"an FMU for several wheels takes 2 to {MAX_WHEELS} wheels, got "
+                f"{len(green.offsets)} (one wheel: give its GreenMatrix)"
             )
-        if precision != "float64":
-            raise ValueError("precision 'mixed' is for the one-wheel FMU; use float64 with wheels")
+        rows = vehicle_rows(green, "mixed" if precision == "mixed" else "double")
+    else:  # a varying-speed row provider (model.speed_rows.SpeedRows)
+        if len(green.offsets) > MAX_WHEELS:
+            raise ValueError(f"an FMU takes up to {MAX_WHEELS} wheels, got {len(green.offsets)}")
+        lo_v, hi_v = green.speed_range
+        v0 = lo_v if initial_speed is None else float(initial_speed)
+        if not lo_v <= v0 <= hi_v:
+            raise ValueError(f"initial speed {v0:g} m/s is outside the range [{lo_v:g}, {hi_v:g}]")
+        rows = speed_rows(green, v0)
+    n_wheels = rows.n_wheels
     wheels = _per_wheel("wheel", wheel or _DEFAULT_WHEEL, Wheel, n_wheels)
     contacts = _per_wheel("contact", contact or _DEFAULT_CONTACT, Contact, n_wheels)
     output = Path(output_path)
@@ -315,16 +328,23 @@ def build_fmu(
 
         Profile.from_csv(profile)  # an ExcitationError (ValueError) names what is wrong
         profile_bytes = Path(profile).read_bytes()
-    config = (coupling, initial, contact_law)
-    if isinstance(green, VehicleGreen):
-        hash_ = vehicle_parameter_hash(green, wheels, contacts, profile_bytes, config)
-        n_g, n_t = green.shape
-        extra = (f", {n_wheels} wheels at {', '.join(f'{a:g}' for a in green.offsets)} m, "
-                 f"{len(green.matrices)} matrices")  # fmt: skip
+    body = rows.body()
+    identity = {
+        "wheels": [[w.mass, w.static_load] for w in wheels],
+        "contacts": [[c.hertz_constant, c.linear_stiffness] for c in contacts],
+        "profile": hashlib.sha256(profile_bytes).hexdigest() if profile_bytes else None,
+        "config": [coupling, initial, contact_law],
+    }
+    hash_ = resource_hash(body, identity)
+    n_g, n_t = rows.n_rows, rows.n_lags
+    if rows.kind == 1:
+        extra = (f", speeds {rows.speeds[0]:g} to {rows.speeds[-1]:g} m/s "
+                 f"({len(rows.speeds)} matrices each)")  # fmt: skip
     else:
-        hash_ = parameter_hash(green, wheels[0], contacts[0], profile_bytes, precision, config)
-        n_g, n_t = green.rail.shape
         extra = ""
+    if n_wheels > 1:
+        extra += f", {n_wheels} wheels at {', '.join(f'{a:g}' for a in rows.offsets)} m"
+    s = getattr(green, "settings", None)
     guid = "{" + str(uuid.UUID(hash_[:32])) + "}"
     s = green.settings
     values = {
@@ -332,11 +352,14 @@ def build_fmu(
         "PARAMETER_HASH": hash_,
         "VERSION": __version__,
         "TRACK": escape(
-            f"sleeper bay {green.track.sleeper.spacing:g} m, V = {s.speed:g} m/s, "
-            f"dt = {s.dt:g} s, memory {s.memory:g} s, band limit {s.fmax_hz:g} Hz, "
-            f"matrix {n_g} x {n_t}{extra}"
+            f"sleeper bay {rows.spacing:g} m, "
+            + (f"V = {s.speed:g} m/s, memory {s.memory:g} s, band limit {s.fmax_hz:g} Hz, "
+               if s is not None else "")
+            + f"dt = {rows.dt:g} s, rows {n_g} x {n_t}{extra}"
         ),
         "N_WHEELS": str(n_wheels),
+        "VARYING_SPEED": str(rows.kind),
+        "INITIAL_SPEED": _num(rows.speed),
         "STATIC_LOAD": _num(wheels[0].static_load),
         "WHEEL_MASS": _num(wheels[0].mass),
         "HERTZ_CONSTANT": _num(contacts[0].hertz_constant),
@@ -355,9 +378,9 @@ def build_fmu(
         "MAX_DISPLACEMENT": _num(MAX_DISPLACEMENT),
         "STOP_TIME": "0.1",
         "PROFILE_FILE": "profile.csv" if profile_bytes else "",
-        "SPEED": _num(s.speed),
-        "DT": _num(s.dt),
-        "SPACING": _num(green.track.sleeper.spacing),
+        "SPEED": _num(rows.speed),
+        "DT": _num(rows.dt),
+        "SPACING": _num(rows.spacing),
         "N_POSITIONS": str(n_g),
         "N_LAGS": str(n_t),
         "TAIL_FLOAT32_AFTER": _num(tail_after),
@@ -369,16 +392,15 @@ def build_fmu(
         "HERTZ_CONSTANT": ", ".join(_num(c.hertz_constant) for c in contacts),
         "LINEAR_STIFFNESS": ", ".join(_num(c.linear_stiffness or 0.0) for c in contacts),
     }
-    if isinstance(green, VehicleGreen):
-        vehicle = green
-        resources = {"green.bin": lambda path: write_vehicle_resource(vehicle, path, hash_)}
+    resources = {"green.bin": lambda path: write_resource(path, hash_, rows, body)}
+    describe = None
+    if n_wheels > 1 or rows.kind == 1:
 
         def describe(text: str) -> str:
-            return wheel_model_description(text, fmi_version, vehicle.offsets, wheels, contacts)
-    else:
-        single = green
-        resources = {"green.bin": lambda path: write_green_resource(single, path, hash_)}
-        describe = None  # type: ignore[assignment]
+            speeds = (rows.speeds[0], rows.speeds[-1]) if rows.kind == 1 else None
+            return wheel_model_description(text, fmi_version, rows.offsets, wheels, contacts,
+                                           speed_range=speeds)  # fmt: skip
+
     if profile_bytes:
         resources["profile.csv"] = lambda path: path.write_bytes(profile_bytes)
     _build(MODEL_IDENTIFIER, fmi_version, values, resources, output, config_values, describe)

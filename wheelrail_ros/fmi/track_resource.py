@@ -16,6 +16,7 @@ model description into that.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import struct
@@ -26,19 +27,22 @@ from pathlib import Path
 
 import numpy as np
 
-from ..model.green_matrix import GreenMatrix, settings_hash
+from ..model.green_matrix import GreenMatrix
+from ..model.green_rows import PeriodicRows
 from ..model.parameters import Contact, Wheel
-from ..model.vehicle_green import VehicleGreen, vehicle_hash
+from ..model.stepper import convolution_weights, round_tail
+from ..model.vehicle_green import VehicleGreen
 
 MODEL_IDENTIFIER = "WheelRailTrack"
-RESOURCE_VERSION = 2
-RESOURCE_VERSION_WHEELS = 3
+RESOURCE_VERSION = 4
 HASH_LEN = 64
 MAX_WHEELS = 9  # value references of wheel i are below 100 (i + 1); FMI 3's time is 1000
 WHEEL_STRIDE = 100
 # Single-wheel value references that exist once per wheel, and the one-wheel-only output.
 PER_WHEEL_VRS = frozenset({0, 1, 2, 10, 11, 12, 14, 15, 20, 21, 22, 50})
 SLEEPER_VR = 13
+SPEED_VR = 30
+SPEED_IN_VR = 5
 OFFSET_VR = 16
 
 _HEADER = np.dtype([
@@ -52,126 +56,172 @@ def wheel_name(i: int, name: str, n_wheels: int) -> str:
     return name if n_wheels == 1 else f"wheel_{i}.{name}"
 
 
-def parameter_hash(
-    green: GreenMatrix,
-    wheel: Wheel,
-    contact: Contact,
-    profile_bytes: bytes | None,
-    precision: str = "float64",
-    config: tuple[str, str, str] = ("wheel", "preloaded", "hertz"),
-) -> str:
-    """SHA-256 identity of a one-wheel FMU: the matrix (track, settings, content), the defaults."""
-    content = hashlib.sha256()
-    for name in ("rail", "sleeper"):
-        a = np.ascontiguousarray(getattr(green, name), dtype="<f8")
-        content.update(name.encode() + str(a.shape).encode() + a.tobytes())
-    identity = {
-        "format": f"{MODEL_IDENTIFIER}/{RESOURCE_VERSION}",
-        "matrix": settings_hash(green.track, green.settings),
-        "content": content.hexdigest(),
-        "wheel": [wheel.mass, wheel.static_load],
-        "contact": [contact.hertz_constant, contact.linear_stiffness],
-        "profile": hashlib.sha256(profile_bytes).hexdigest() if profile_bytes else None,
-        "config": list(config),
-    }
-    if precision != "float64":  # the exact build keeps the identity it always had
-        identity["precision"] = precision
-    return hashlib.sha256(json.dumps(identity, sort_keys=True).encode()).hexdigest()
+@dataclasses.dataclass(frozen=True)
+class Stack:
+    """A stack of weight rows as ``model/_history.py``'s ``WeightRows`` (C: ``Rows``).
+
+    Lag m of row r weighs ``head[r, m]`` below ``split[r]``, ``scale[r] * body[r, m]``
+    (int16) or ``tail[r, m]`` (float32) up to ``n_lags - last.shape[1]``, and
+    ``last[r, m - (n_lags - last.shape[1])]`` after: convolution weights, m/N.
+    """
+
+    head: np.ndarray
+    body: np.ndarray
+    scale: np.ndarray
+    tail: np.ndarray
+    last: np.ndarray
+    split: np.ndarray
+
+    @classmethod
+    def from_split(cls, w64: np.ndarray, w32: np.ndarray, split: np.ndarray, n_lags: int) -> Stack:
+        """Make the stack held as float64 ``w64[r, :split[r]]``, float32 ``w32[r, split[r]:]``."""
+        w64 = np.ascontiguousarray(w64, dtype="<f8")
+        rows = w64.shape[0]
+        split = np.ascontiguousarray(np.broadcast_to(split, (rows,)), dtype="<i8")
+        tail = (np.ascontiguousarray(w32, dtype="<f4") if np.any(split < n_lags)
+                else np.zeros((rows, 0), "<f4"))  # fmt: skip
+        if tail.shape[1] not in (0, n_lags):
+            raise ValueError(f"a float32 tail of {tail.shape[1]} lags for {n_lags}")
+        return cls(w64, np.zeros((rows, 0), "<i2"), np.ones(rows), tail,
+                   np.zeros((rows, 0)), split)  # fmt: skip
+
+    @classmethod
+    def from_rows(cls, rows: object) -> Stack:
+        """Make the stack of a ``WeightRows`` of ``model/_history.py`` (any representation)."""
+        return cls(*(getattr(rows, name) for name in ("head", "body", "scale", "tail", "last",
+                                                      "split")))  # fmt: skip
+
+    def to_bytes(self, n_lags: int) -> bytes:
+        """Return the stack's dimensions, then its arrays, each padded to 8 bytes."""
+        rows = self.head.shape[0]
+        arrays = [
+            np.ascontiguousarray(self.head, "<f8"), np.ascontiguousarray(self.body, "<i2"),
+            np.ascontiguousarray(np.broadcast_to(self.scale, (rows,)), "<f8"),
+            np.ascontiguousarray(self.tail, "<f4"), np.ascontiguousarray(self.last, "<f8"),
+            np.ascontiguousarray(self.split, "<i8"),
+        ]  # fmt: skip
+        for a in arrays[:5]:
+            if a.dtype.kind == "f" and not np.all(np.isfinite(a)):
+                raise ValueError("the Green matrix holds non-finite values")
+        dims = struct.pack("<6I", rows, arrays[0].shape[1], arrays[1].shape[1],
+                           arrays[3].shape[1], arrays[4].shape[1], 0)  # fmt: skip
+        return dims + b"".join(_padded(a.tobytes()) for a in arrays)
 
 
-def vehicle_parameter_hash(
-    green: VehicleGreen,
-    wheels: Sequence[Wheel],
-    contacts: Sequence[Contact],
-    profile_bytes: bytes | None,
-    config: tuple[str, str, str],
-) -> str:
-    """SHA-256 identity of an N-wheel FMU: the matrices, pair tables, offsets and defaults."""
-    content = hashlib.sha256()
-    for q, m in enumerate(green.matrices):
-        a = np.ascontiguousarray(m, dtype="<f8")
-        content.update(f"matrix_{q}{a.shape}".encode() + a.tobytes())
-    content.update(np.ascontiguousarray(green.pair_index, "<i8").tobytes())
-    content.update(np.ascontiguousarray(green.pair_shift, "<i8").tobytes())
-    identity = {
-        "format": f"{MODEL_IDENTIFIER}/{RESOURCE_VERSION_WHEELS}",
-        "matrix": vehicle_hash(green.track, green.settings, green.offsets, green.reach_m),
-        "content": content.hexdigest(),
-        "wheels": [[w.mass, w.static_load] for w in wheels],
-        "contacts": [[c.hertz_constant, c.linear_stiffness] for c in contacts],
-        "profile": hashlib.sha256(profile_bytes).hexdigest() if profile_bytes else None,
-        "config": list(config),
-    }
-    return hashlib.sha256(json.dumps(identity, sort_keys=True).encode()).hexdigest()
+def _padded(data: bytes) -> bytes:
+    return data + b"\0" * (-len(data) % 8)
 
 
-def _header(version: int, shape: tuple[int, int], speed: float, dt: float, spacing: float,
-            hash_: str) -> bytes:  # fmt: skip
+@dataclasses.dataclass(frozen=True)
+class TrackRows:
+    """Everything ``resources/green.bin`` holds: the row provider's tables and weight rows.
+
+    ``kind`` 0: periodic rows at one speed (``pair_index``: the matrix of a pair,
+    ``pair_shift``: its row shift; rows per matrix ``n_rows`` = N_g); 1: varying-speed
+    rows (``pair_index``: the Delta key, ``speeds``: the grid, ``mid``: each lag block's
+    lag; ``n_rows`` = N_p of the position grid). ``stacks``: the rail rows (and, one
+    wheel at one speed, the sleeper rows). ``speed``: of the matrix, or the initial speed.
+    """
+
+    kind: int
+    offsets: tuple[float, ...]
+    n_rows: int
+    n_lags: int
+    speed: float
+    dt: float
+    spacing: float
+    pair_index: np.ndarray
+    pair_shift: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    stacks: tuple[Stack, ...]
+    mid: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0, np.int64))
+    speeds: np.ndarray | None = None
+
+    @property
+    def n_wheels(self) -> int:
+        """N, the wheels."""
+        return len(self.offsets)
+
+    def body(self) -> bytes:
+        """Return the resource after its 108-byte header and CRC (layout in ``docs/fmu.md``)."""
+        n = self.n_wheels
+        speeds = [self.speed] if self.speeds is None else list(self.speeds)
+        tables = b"".join([
+            struct.pack("<I", n),
+            struct.pack("<6I", self.kind, len(self.stacks), len(self.lo), len(speeds),
+                        len(self.mid), 0),
+            np.asarray(self.offsets, "<f8").tobytes(),
+            np.ascontiguousarray(np.asarray(self.pair_index).reshape(n, n), "<i8").tobytes(),
+            np.ascontiguousarray(np.asarray(self.pair_shift).reshape(n, n), "<i8").tobytes(),
+            np.asarray(self.lo, "<i8").tobytes(), np.asarray(self.hi, "<i8").tobytes(),
+            np.asarray(self.mid, "<i8").tobytes(), np.asarray(speeds, "<f8").tobytes(),
+        ])  # fmt: skip
+        return tables + b"".join(st.to_bytes(self.n_lags) for st in self.stacks)
+
+
+def write_resource(path: str | Path, hash_: str, rows: TrackRows, body: bytes) -> None:
+    """Write ``resources/green.bin`` (format version 4): the header, its CRC-32, ``body``."""
     if len(hash_) != HASH_LEN or not hash_.isascii():
         raise ValueError(f"the parameter hash must be {HASH_LEN} ASCII characters")
     header = np.zeros(1, dtype=_HEADER)
-    header[0] = (b"WRGM", version, *shape, speed, dt, spacing, hash_.encode())
-    return header.tobytes()
-
-
-def _checked(matrix: np.ndarray, what: str) -> np.ndarray:
-    a = np.ascontiguousarray(matrix, dtype="<f8")
-    if a.ndim != 2 or a.shape[1] < 2:
-        raise ValueError(f"bad {what} shape {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"the {what} holds non-finite values")
-    return a
-
-
-def write_green_resource(green: GreenMatrix, path: str | Path, hash_: str) -> None:
-    """Write a one-wheel ``resources/green.bin`` (version 2: rail, then sleeper matrix)."""
-    rail = _checked(green.rail, "Green matrix")
-    sleeper = _checked(green.sleeper, "Green matrix")
-    if rail.shape != sleeper.shape:
-        raise ValueError(f"bad Green matrix shape {rail.shape} / {sleeper.shape}")
-    s = green.settings
-    head = _header(RESOURCE_VERSION, rail.shape, s.speed, s.dt, green.track.sleeper.spacing, hash_)
-    crc = zlib.crc32(sleeper.data, zlib.crc32(rail.data, zlib.crc32(head)))
+    header[0] = (b"WRGM", RESOURCE_VERSION, rows.n_rows, rows.n_lags, rows.speed, rows.dt,
+                 rows.spacing, hash_.encode())  # fmt: skip
+    head = header.tobytes()
     with open(path, "wb") as fh:
         fh.write(head)
-        fh.write(struct.pack("<II", crc, 0))
-        fh.write(rail.tobytes())
-        fh.write(sleeper.tobytes())
-
-
-def write_vehicle_resource(green: VehicleGreen, path: str | Path, hash_: str) -> None:
-    """Write an N-wheel ``resources/green.bin`` (version 3).
-
-    After the header (whose bytes 108-111 hold N): uint32 number of matrices Q, uint32 0,
-    float64 offsets[N], int64 pair_index[N][N], int64 pair_shift[N][N], then the Q rail
-    matrices, row-major. The CRC-32 covers bytes 0-103 and everything from 108 on.
-    """
-    n = len(green.offsets)
-    if not 2 <= n <= MAX_WHEELS:
-        raise ValueError(f"an N-wheel resource holds 2 to {MAX_WHEELS} wheels, got {n}")
-    matrices = [_checked(m, f"Green matrix {q}") for q, m in enumerate(green.matrices)]
-    if any(m.shape != matrices[0].shape for m in matrices):
-        raise ValueError("the vehicle's Green matrices differ in shape")
-    s = green.settings
-    head = _header(RESOURCE_VERSION_WHEELS, matrices[0].shape, s.speed, s.dt,
-                   green.track.sleeper.spacing, hash_)  # fmt: skip
-    index = np.ascontiguousarray(green.pair_index, dtype="<i8")
-    shift = np.ascontiguousarray(green.pair_shift, dtype="<i8")
-    if index.shape != (n, n) or shift.shape != (n, n) or index.max() >= len(matrices):
-        raise ValueError("the pair tables do not match the wheels and matrices")
-    body = b"".join([
-        struct.pack("<I", n), struct.pack("<II", len(matrices), 0),
-        np.asarray(green.offsets, dtype="<f8").tobytes(), index.tobytes(), shift.tobytes(),
-    ])  # fmt: skip
-    crc = zlib.crc32(body, zlib.crc32(head))
-    for m in matrices:
-        crc = zlib.crc32(m.data, crc)
-    with open(path, "wb") as fh:
-        fh.write(head)
-        fh.write(struct.pack("<I", crc))
+        fh.write(struct.pack("<I", zlib.crc32(body, zlib.crc32(head))))
         fh.write(body)
-        for m in matrices:
-            fh.write(m.tobytes())
+
+
+def resource_hash(body: bytes, identity: dict) -> str:
+    """SHA-256 identity of an FMU: its resource's content and its start values."""
+    content = hashlib.sha256(body).hexdigest()
+    data = {"format": f"{MODEL_IDENTIFIER}/{RESOURCE_VERSION}", "content": content, **identity}
+    return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
+
+
+def single_wheel_rows(green: GreenMatrix, tail_float32_after: float | None) -> TrackRows:
+    """Return the rows of ``Stepper(green, ..., sleeper=True, tail_float32_after=...)``."""
+    s = green.settings
+    n_rows, n_lags = green.rail.shape
+    rail = convolution_weights(green.rail, s.dt)
+    split = n_lags
+    if tail_float32_after is not None:
+        rail = round_tail(rail, s.dt, tail_float32_after)
+        split = min(n_lags, max(1, round(tail_float32_after / s.dt)))
+    stacks = (
+        Stack.from_split(rail[:, :split], rail.astype(np.float32), np.full(n_rows, split), n_lags),
+        Stack.from_split(convolution_weights(green.sleeper, s.dt), np.zeros((n_rows, 1)),
+                         np.full(n_rows, n_lags), n_lags),
+    )  # fmt: skip
+    return TrackRows(0, (0.0,), n_rows, n_lags, s.speed, s.dt, green.track.sleeper.spacing,
+                     np.zeros((1, 1), np.int64), np.zeros((1, 1), np.int64), np.array([0]),
+                     np.array([n_lags]), stacks)  # fmt: skip
+
+
+def vehicle_rows(green: VehicleGreen, precision: str) -> TrackRows:
+    """Return the rows of ``VehicleStepper(green, ..., precision=...)`` (``PeriodicRows``)."""
+    rows = PeriodicRows(green, precision)
+    s = green.settings
+    n_rows, n_lags = green.shape
+    stack = Stack.from_split(rows.w64, rows.w32, rows.split, n_lags)
+    return TrackRows(0, tuple(green.offsets), n_rows, n_lags, s.speed, s.dt,
+                     green.track.sleeper.spacing, np.asarray(green.pair_index),
+                     np.asarray(green.pair_shift), rows.lo, rows.hi, (stack,))  # fmt: skip
+
+
+def speed_rows(rows: object, initial_speed: float) -> TrackRows:
+    """Return the rows of a varying-speed provider (``model.speed_rows.SpeedRows``)."""
+    r = rows  # duck-typed: the provider's arrays
+    n = len(r.offsets)  # type: ignore[attr-defined]
+    stack = Stack.from_split(r.w64, r.w32, r.split, r.n_lags)  # type: ignore[attr-defined]
+    return TrackRows(
+        1, tuple(r.offsets), int(r.rows_per_bay), int(r.n_lags), float(initial_speed),  # type: ignore[attr-defined]
+        float(r.dt), float(r.spacing), np.asarray(r._index), np.zeros((n, n), np.int64),  # type: ignore[attr-defined]
+        np.asarray(r.lo), np.asarray(r.hi), (stack,), np.asarray(r._mid),  # type: ignore[attr-defined]
+        np.asarray(r.speeds, dtype=float),  # type: ignore[attr-defined]
+    )  # fmt: skip
 
 
 # ------------------------------------------------------------------ model description
@@ -194,15 +244,20 @@ def wheel_model_description(
     offsets: Sequence[float],
     wheels: Sequence[Wheel],
     contacts: Sequence[Contact],
+    *,
+    speed_range: tuple[float, float] | None = None,
 ) -> str:
     """Expand a filled single-wheel model description into one for ``len(offsets)`` wheels.
 
     Every per-wheel variable is repeated as ``wheel_<i>.<name>`` at value reference
     ``vr + 100 i`` with wheel i's start value; ``sleeper_displacement`` (a one-wheel
-    output) is dropped, ``wheel_<i>.offset`` (constant, m) added; the model structure
-    lists the new outputs.
+    output) is dropped, ``wheel_<i>.offset`` (constant, m) added. With ``speed_range``
+    (a varying-speed FMU) the constant ``speed`` becomes an input (value reference 5)
+    with the constants ``speed_min``, ``speed_max`` and the output
+    ``speed_rejections``. The model structure lists the outputs.
     """
     n = len(offsets)
+    varying_speed = speed_range is not None
     root = ET.fromstring(text)
     variables = root.find("ModelVariables")
     structure = root.find("ModelStructure")
@@ -218,9 +273,12 @@ def wheel_model_description(
 
     for var in old:
         vr = int(var.get("valueReference", "-1"))
-        if vr == SLEEPER_VR:
+        if vr == SLEEPER_VR and (n > 1 or varying_speed):
             continue
-        if vr not in PER_WHEEL_VRS:
+        if vr == SPEED_VR and varying_speed:
+            new.extend(_speed_variables(var, fmi_version, speed_range))  # type: ignore[arg-type]
+            continue
+        if vr not in PER_WHEEL_VRS or n == 1:
             new.append(var)
             continue
         for i in range(n):
@@ -255,6 +313,48 @@ def wheel_model_description(
     return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
 
 
+def _speed_variables(
+    constant: ET.Element, fmi_version: int, speed_range: tuple[float, float]
+) -> list[ET.Element]:
+    """Return the speed input, its range and the rejection count (for the constant speed)."""
+    typed = constant[0] if fmi_version == 2 else constant
+    v0 = typed.get("start", "0")
+    lo, hi = repr(float(speed_range[0])), repr(float(speed_range[1]))
+    spec = [
+        ("speed", SPEED_IN_VR, "input", "continuous", None,
+         f"wheel speed V(t), m/s, in [{lo}, {hi}] (the range of the Green matrices); a value "
+         "outside is refused (a warning, counted in speed_rejections) and the last one kept; "
+         "integrated by the trapezoidal rule per sub-step into the contact position",
+         {"quantity": "Velocity", "unit": "m/s", "min": lo, "max": hi, "start": v0}),
+        ("speed_min", 33, "local", "constant", "exact", "lowest speed of the range, m/s",
+         {"quantity": "Velocity", "unit": "m/s", "start": lo}),
+        ("speed_max", 34, "local", "constant", "exact", "highest speed of the range, m/s",
+         {"quantity": "Velocity", "unit": "m/s", "start": hi}),
+    ]  # fmt: skip
+    out = []
+    for name, vr, causality, variability, initial, description, attrs in spec:
+        head = {"name": name, "valueReference": str(vr), "causality": causality,
+                "variability": variability, "description": description}  # fmt: skip
+        if initial:
+            head["initial"] = initial
+        if fmi_version == 2:
+            var = ET.Element("ScalarVariable", head)
+            ET.SubElement(var, "Real", attrs)
+        else:
+            var = ET.Element("Float64", {**head, **attrs})
+        out.append(var)
+    head = {"name": "speed_rejections", "valueReference": "45", "causality": "output",
+            "variability": "discrete",
+            "description": "speed inputs refused (outside speed_min .. speed_max)"}  # fmt: skip
+    if fmi_version == 2:
+        var = ET.Element("ScalarVariable", head)
+        ET.SubElement(var, "Integer")
+    else:
+        var = ET.Element("Int32", head)
+    out.append(var)
+    return out
+
+
 def _offset_variable(i: int, offset: float, fmi_version: int, n: int) -> ET.Element:
     attrs = {
         "name": wheel_name(i, "offset", n),
@@ -270,3 +370,42 @@ def _offset_variable(i: int, offset: float, fmi_version: int, n: int) -> ET.Elem
         ET.SubElement(var, "Real", typed)
         return var
     return ET.Element("Float64", {**attrs, **typed})
+
+
+def read_resource(data: bytes) -> tuple[dict, TrackRows]:
+    """Parse a ``resources/green.bin`` (version 4); return its header fields and rows.
+
+    The CRC-32 is checked (a ``ValueError`` if it does not match); for tests and tools.
+    """
+    header = np.frombuffer(data, dtype=_HEADER, count=1)[0]
+    (crc,) = struct.unpack_from("<I", data, 104)
+    if crc != zlib.crc32(data[108:], zlib.crc32(data[:104])):
+        raise ValueError("green.bin: CRC-32 mismatch")
+    (n,) = struct.unpack_from("<I", data, 108)
+    kind, n_stacks, n_slots, n_speeds, n_blocks, _ = struct.unpack_from("<6I", data, 112)
+    at = 136
+
+    def take(dtype: str, count: int) -> np.ndarray:
+        nonlocal at
+        a = np.frombuffer(data, dtype=dtype, count=count, offset=at)
+        at += -(-a.nbytes // 8) * 8
+        return a
+
+    offsets = take("<f8", n)
+    index, shift = take("<i8", n * n).reshape(n, n), take("<i8", n * n).reshape(n, n)
+    lo, hi, mid = take("<i8", n_slots), take("<i8", n_slots), take("<i8", n_blocks)
+    speeds = take("<f8", n_speeds)
+    stacks = []
+    for _ in range(n_stacks):
+        r, hw, bw, tw, lw, _ = struct.unpack_from("<6I", data, at)
+        at += 24
+        stacks.append(Stack(take("<f8", r * hw).reshape(r, hw), take("<i2", r * bw).reshape(r, bw),
+                            take("<f8", r), take("<f4", r * tw).reshape(r, tw),
+                            take("<f8", r * lw).reshape(r, lw), take("<i8", r)))  # fmt: skip
+    if at != len(data):
+        raise ValueError("green.bin: size does not match its tables")
+    fields = {name: header[name] for name in _HEADER.names}
+    rows = TrackRows(kind, tuple(offsets), int(header["n_g"]), int(header["n_t"]),
+                     float(header["speed"]), float(header["dt"]), float(header["spacing"]),
+                     index, shift, lo, hi, tuple(stacks), mid, speeds)  # fmt: skip
+    return fields, rows
