@@ -1,4 +1,5 @@
-"""The mixed-precision FMU (float32 far tail of the weights) against the Python stepper."""
+"""The FMU's weight representations (mixed: float32 far tail; shaped16: int16 with error
+feedback) against the Python stepper holding the same weight rows."""
 
 import shutil
 
@@ -29,7 +30,7 @@ def green():
     return compute_green_matrix(MODEL.track, CHEAP)
 
 
-def _run_fmu(path, tmp_path, n):
+def _run_fmu(path, tmp_path, n, sleeper=None):
     md = read_model_description(str(path))
     vr = {v.name: v.valueReference for v in md.modelVariables}
     fmu = FMU2Slave(
@@ -48,6 +49,8 @@ def _run_fmu(path, tmp_path, n):
         fmu.setReal([vr["irregularity"]], [zr[k]])
         fmu.doStep(k * CHEAP.dt, CHEAP.dt)
         forces.append(fmu.getReal([vr["contact_force"]])[0])
+        if sleeper is not None:
+            sleeper.append(fmu.getReal([vr["sleeper_displacement"]])[0])
     fmu.terminate()
     fmu.freeInstance()
     return np.array(forces), zr
@@ -66,6 +69,25 @@ def test_mixed_fmu_equals_the_python_stepper_with_the_same_weights(green, tmp_pa
     assert 0.0 < difference < 1e-7
 
 
+@pytest.mark.parametrize("initial", ["rest", "preloaded"])
+def test_shaped16_fmu_equals_the_python_stepper(green, tmp_path, initial):
+    """Stepper(weights="shaped16") (model/_history.py): the FMU ships its rows as they are."""
+    path = build_fmu(green, tmp_path / "s16.fmu", precision="shaped16", initial=initial)
+    sleeper = []
+    forces, zr = _run_fmu(path, tmp_path, 600, sleeper)
+    shaped = Stepper(green, MODEL.wheel, MODEL.contact, weights="shaped16", sleeper=True,
+                     initial=initial)  # fmt: skip
+    res = shaped.advance(roughness=zr)
+    expected = res["force"]
+    np.testing.assert_allclose(forces, expected, rtol=1e-12, atol=1e-12 * expected.max())
+    s = res["sleeper_displacement"]
+    np.testing.assert_allclose(sleeper, s, rtol=1e-12, atol=1e-12 * np.abs(s).max())
+    assert expected.max() > 1.2e5
+    exact = Stepper(green, MODEL.wheel, MODEL.contact, initial=initial).advance(roughness=zr)
+    difference = np.max(np.abs(forces - exact["force"])) / exact["force"].max()
+    assert 0.0 < difference < 1e-5  # the representation's own error (1.0e-6 here, dt 0.1 ms)
+
+
 def test_round_tail_rounds_only_the_far_lags(green):
     w = convolution_weights(green.rail, CHEAP.dt)
     r = round_tail(w, CHEAP.dt, MIXED_TAIL_AFTER_S)
@@ -78,5 +100,5 @@ def test_round_tail_rounds_only_the_far_lags(green):
 
 
 def test_build_refuses_an_unknown_precision(green, tmp_path):
-    with pytest.raises(ValueError, match="precision must be one of float64, mixed"):
+    with pytest.raises(ValueError, match="precision must be one of float64, mixed, shaped16"):
         build_fmu(green, tmp_path / "x.fmu", precision="half")

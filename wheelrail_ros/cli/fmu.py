@@ -99,11 +99,12 @@ def _configure(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--precision",
-        choices=("float64", "mixed"),
+        choices=("float64", "mixed", "shaped16"),
         default="float64",
-        help="rail weights all float64 (exact, the default), or mixed: lags from 10 ms on "
-        "in float32, nearly half the bytes per sub-step, the contact force within ~2e-8 "
-        "of the exact one (it equals Stepper(tail_float32_after=0.01))",
+        help="how the weight rows are held, as the Python stepper's weights=: float64 (exact, "
+        "the default), mixed (lags from 10 ms on in float32, Stepper(tail_float32_after=0.01); "
+        "with --wheels VehicleStepper(precision='mixed')) or shaped16 (int16 with error "
+        "feedback beyond 3.2 ms, Stepper(weights='shaped16'); one wheel)",
     )
     p.add_argument(
         "--coupling", choices=("wheel", "displacement"), default=None,

@@ -39,12 +39,10 @@ import os
 import platform
 import re
 import shutil
-import subprocess
 import sys
 import tempfile
 import time
 import uuid
-import zipfile
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from xml.sax.saxutils import escape
@@ -55,6 +53,8 @@ from ..model.green_matrix import GreenMatrix, load_green_matrix
 from ..model.parameters import Contact, Wheel
 from ..model.vehicle import QuarterVehicle
 from ..model.vehicle_green import VehicleGreen
+from ._compile import CFLAGS as CFLAGS
+from ._compile import FMUBuildError, compile_sources, readme, zip_fmu
 from .track_resource import (
     MAX_WHEELS,
     MODEL_IDENTIFIER,
@@ -76,7 +76,8 @@ MAX_DISPLACEMENT = 0.05  # m, |z_w|
 MAX_CONTACT_FORCE = 1e7  # N, the vehicle's input
 MAX_WHEEL_VELOCITY = 10.0  # m/s, the vehicle's input
 FMI_VERSIONS = (2, 3)
-PRECISIONS = ("float64", "mixed")
+PRECISIONS = ("float64", "mixed", "shaped16")
+_WEIGHTS = {"float64": "exact", "mixed": "mixed", "shaped16": "shaped16"}  # Stepper(weights=)
 MIXED_TAIL_AFTER_S = 0.01  # lags from 10 ms on are stored as float32 with precision="mixed"
 VEHICLE_MODEL_IDENTIFIER = "QuarterVehicle"
 VEHICLE_COUPLINGS = {"displacement": 0, "wheel": 1}
@@ -90,24 +91,8 @@ def _c_sources(fmi_version: int) -> tuple[str, ...]:
     """Return the C files compiled into an FMU (the model's first, then the glue)."""
     return ("model.c", "cosimulation.c", f"fmi{fmi_version}Functions.c")
 
-CFLAGS = (
-    "-std=c11",
-    "-pedantic",
-    "-O3",
-    "-fPIC",
-    "-shared",
-    "-fvisibility=hidden",
-    "-ffp-contract=off",  # no fused multiply-add: the same rounding as the Python stepper
-    "-Wall",
-    "-Wextra",
-    "-pthread",  # the weights shared between instances are guarded by a mutex
-)
 _DEFAULT_WHEEL = Wheel(mass=550.0, static_load=100e3)
 _DEFAULT_CONTACT = Contact(hertz_constant=11.86e10, linear_stiffness=None)
-
-
-class FMUBuildError(RuntimeError):
-    """The FMU could not be built: no compiler, a compile error, or missing sources."""
 
 
 def fmu_source_dir() -> Path:
@@ -256,12 +241,15 @@ def build_fmu(
         ``sources/buildDescription.xml``; FMI 3.0 has no input derivatives, so the
         inputs are held over a communication step). The same model, variables and
         results.
-    precision : {"float64", "mixed"}
-        How the rail weights are stored. ``"mixed"`` keeps lags up to 10 ms in
-        float64 and the far tail in float32 (:data:`MIXED_TAIL_AFTER_S`), which
-        nearly halves the bytes streamed per sub-step; the contact force then
-        differs from the exact one by about 2e-8 (0.004 N in a 197 kN impact)
-        and equals ``Stepper(..., tail_float32_after=MIXED_TAIL_AFTER_S)``.
+    precision : {"float64", "mixed", "shaped16"}
+        How the weight rows are held, as the Python stepper's ``weights``
+        (``model/_history.py``): ``"float64"`` every weight a double (``"exact"``);
+        ``"mixed"`` lags up to 10 ms in float64, the far tail in float32
+        (:data:`MIXED_TAIL_AFTER_S`; ``Stepper(..., tail_float32_after=0.01)``, or
+        ``VehicleStepper(precision="mixed")`` for several wheels); ``"shaped16"`` the
+        head below 3.2 ms and the last two lags in float64, the rest int16 times a
+        power of two with second-order error feedback (``Stepper(weights="shaped16")``).
+        The FMU's resource holds the stepper's own weight rows, so the two stay equal.
     coupling, initial, contact_law : str
         The start values of the configuration: ``"wheel"`` (the wheel mass inside,
         input static_load) or ``"displacement"`` (input wheel_displacement);
@@ -292,7 +280,6 @@ def build_fmu(
                                  ("contact_law", contact_law, CONTACT_LAWS)):  # fmt: skip
         if value not in choices:
             raise ValueError(f"{name} must be one of {', '.join(choices)}, got {value!r}")
-    tail_after = MIXED_TAIL_AFTER_S if precision == "mixed" else -1.0
     if isinstance(green_path_or_matrix, (GreenMatrix, VehicleGreen)) or hasattr(
         green_path_or_matrix, "speeds"
     ):
@@ -300,14 +287,15 @@ def build_fmu(
     else:
         green = load_green_matrix(green_path_or_matrix)  # GreenMatrixFileError is a ValueError
     if isinstance(green, GreenMatrix):
-        rows = single_wheel_rows(green, MIXED_TAIL_AFTER_S if precision == "mixed" else None)
+        tail = MIXED_TAIL_AFTER_S if precision == "mixed" else None
+        rows = single_wheel_rows(green, _WEIGHTS[precision], tail)
     elif isinstance(green, VehicleGreen):
         if not 2 <= len(green.offsets) <= MAX_WHEELS:
             raise ValueError(
                 f"an FMU for several wheels takes 2 to {MAX_WHEELS} wheels, got "
                 f"{len(green.offsets)} (one wheel: give its GreenMatrix)"
             )
-        rows = vehicle_rows(green, "mixed" if precision == "mixed" else "double")
+        rows = vehicle_rows(green, "double" if precision == "float64" else precision)
     else:  # a varying-speed row provider (model.speed_rows.SpeedRows)
         if len(green.offsets) > MAX_WHEELS:
             raise ValueError(f"an FMU takes up to {MAX_WHEELS} wheels, got {len(green.offsets)}")
@@ -383,7 +371,6 @@ def build_fmu(
         "SPACING": _num(rows.spacing),
         "N_POSITIONS": str(n_g),
         "N_LAGS": str(n_t),
-        "TAIL_FLOAT32_AFTER": _num(tail_after),
     }
     # config.h takes every per-wheel start value, as a C initializer list
     config_values = {
@@ -461,7 +448,7 @@ def _build(
             build = _fill(_template(model_dir / "buildDescription.xml.in"), values)
             (root / "sources" / "buildDescription.xml").write_text(build)
         (root / "sources" / "README.txt").write_text(
-            _readme(model_identifier, fmi_version, sources)
+            readme(model_identifier, fmi_version, sources)
         )
         binary_dir = root / "binaries" / platform_dir
         binary_dir.mkdir(parents=True)
@@ -524,60 +511,3 @@ def build_vehicle_fmu(
     }
     _build(VEHICLE_MODEL_IDENTIFIER, 2, values, {}, output)
     return output
-
-
-def compile_sources(
-    cc: str, headers: Path, root: Path, sources: Sequence[str], library: Path, what: str
-) -> None:
-    """Compile ``root/sources/<sources>`` into the shared ``library`` (CFLAGS, libm).
-
-    ``$WHEELRAIL_FMU_CFLAGS`` adds flags (the strict-C test adds ``-Werror``).
-    """
-    extra = os.environ.get("WHEELRAIL_FMU_CFLAGS", "").split()  # e.g. -Werror
-    cmd = [cc, *CFLAGS, *extra, f"-I{root / 'sources'}", f"-I{headers}", "-o", str(library)]
-    cmd += [str(root / "sources" / n) for n in sources] + ["-lm"]
-    try:
-        result = subprocess.run(cmd, capture_output=True, text=True, check=False)
-    except OSError as exc:
-        raise FMUBuildError(f"cannot run the C compiler {cc}: {exc}") from None
-    if result.returncode != 0:
-        raise FMUBuildError(f"compiling {what} failed ({' '.join(cmd)}):\n{result.stderr.strip()}")
-
-
-def zip_fmu(root: Path, output: Path) -> None:
-    """Zip the FMU folder ``root`` into ``output``, atomically, honouring the umask."""
-    fd, partial = tempfile.mkstemp(dir=output.parent, prefix=output.name, suffix=".tmp")
-    os.close(fd)
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(partial, 0o666 & ~umask)  # mkstemp's 0600 would survive os.replace
-    try:
-        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zf:
-            for path in sorted(root.rglob("*")):
-                if path.is_file():
-                    zf.write(path, path.relative_to(root).as_posix())
-        os.replace(partial, output)
-    finally:
-        if os.path.exists(partial):
-            os.unlink(partial)
-
-
-def _readme(model_identifier: str, fmi_version: int, sources: tuple[str, ...]) -> str:
-    return (
-        f"{model_identifier} FMU sources (FMI {fmi_version}.0 Co-Simulation), wheelrail_ros "
-        f"{__version__}.\n\n"
-        "model.c: the model, behind model.h; cosimulation.c/.h and "
-        f"fmi{fmi_version}Functions.c: the FMI glue, common to every wheelrail_ros FMU; "
-        "config.h: this FMU's instantiation token and start values.\n"
-        + ("The Green matrix is read at run time from resources/green.bin.\n"
-           if model_identifier == MODEL_IDENTIFIER else "")
-        + f"Build (the FMI {fmi_version} headers fmi{fmi_version}Functions.h etc. on the "
-        "include path):\n\n"
-        f"  cc {' '.join(CFLAGS)} -I. -I<fmi-headers> -o {model_identifier}.so "
-        f"{' '.join(sources)} -lm\n"
-        + (
-            "\nbuildDescription.xml describes the same build (FMI 3.0).\n"
-            if fmi_version == 3
-            else ""
-        )
-    )

@@ -30,7 +30,7 @@ import numpy as np
 from ..model.green_matrix import GreenMatrix
 from ..model.green_rows import PeriodicRows
 from ..model.parameters import Contact, Wheel
-from ..model.stepper import convolution_weights, round_tail
+from ..model.stepper import Stepper
 from ..model.vehicle_green import VehicleGreen
 
 MODEL_IDENTIFIER = "WheelRailTrack"
@@ -181,20 +181,14 @@ def resource_hash(body: bytes, identity: dict) -> str:
     return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
 
 
-def single_wheel_rows(green: GreenMatrix, tail_float32_after: float | None) -> TrackRows:
-    """Return the rows of ``Stepper(green, ..., sleeper=True, tail_float32_after=...)``."""
+def single_wheel_rows(green: GreenMatrix, weights: str, tail_float32_after: float | None
+                      ) -> TrackRows:  # fmt: skip
+    """Return the rows of ``Stepper(green, ..., sleeper=True, weights=...)``: its own arrays."""
     s = green.settings
+    stepper = Stepper(green, Wheel(1.0, 1.0), Contact(1e10, None), sleeper=True,
+                      weights=weights, tail_float32_after=tail_float32_after)  # fmt: skip
     n_rows, n_lags = green.rail.shape
-    rail = convolution_weights(green.rail, s.dt)
-    split = n_lags
-    if tail_float32_after is not None:
-        rail = round_tail(rail, s.dt, tail_float32_after)
-        split = min(n_lags, max(1, round(tail_float32_after / s.dt)))
-    stacks = (
-        Stack.from_split(rail[:, :split], rail.astype(np.float32), np.full(n_rows, split), n_lags),
-        Stack.from_split(convolution_weights(green.sleeper, s.dt), np.zeros((n_rows, 1)),
-                         np.full(n_rows, n_lags), n_lags),
-    )  # fmt: skip
+    stacks = (Stack.from_rows(stepper.rail_rows), Stack.from_rows(stepper.sleeper_rows))
     return TrackRows(0, (0.0,), n_rows, n_lags, s.speed, s.dt, green.track.sleeper.spacing,
                      np.zeros((1, 1), np.int64), np.zeros((1, 1), np.int64), np.array([0]),
                      np.array([n_lags]), stacks)  # fmt: skip
