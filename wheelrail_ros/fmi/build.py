@@ -334,7 +334,6 @@ def build_fmu(
         extra += f", {n_wheels} wheels at {', '.join(f'{a:g}' for a in rows.offsets)} m"
     s = getattr(green, "settings", None)
     guid = "{" + str(uuid.UUID(hash_[:32])) + "}"
-    s = green.settings
     values = {
         "GUID": guid,
         "PARAMETER_HASH": hash_,
