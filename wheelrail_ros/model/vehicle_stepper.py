@@ -324,14 +324,24 @@ class VehicleStepper:
             ext = self.start - self.step_length * np.arange(n_lags, -2, -1, dtype=float)
             ext[n_lags] = self.start
             sums = self._row_sums(ext[:-1], 0), self._row_sums(ext[1:], 1)
-            now, nxt = sums[0][0, :n, :n], sums[1][0, :n, :n]
+            loads = p0
+            if u > n:  # the unknowns past the wheels (support defects): their static state
+                from .defect_rows import static_state
+
+                extra = static_state(self.laws, sums[0][0], p0, n)
+                loads = np.concatenate([p0, extra])
+                w_u = sums[0][0][n:] @ loads
+                self._buf[n * 2 * n_lags :] = np.repeat(extra, 2 * n_lags)
+                self._fstate[n:, _F_P], self._fstate[n:, _F_W] = extra, w_u
+                self._fstate[n:, _F_S] = -w_u  # the laws' previous deflection
+            now, nxt = sums[0][0, :n], sums[1][0, :n]
             for i in range(n):
-                w0 = float(now[i] @ p0)
+                w0 = float(now[i] @ loads)
                 self._fstate[i, _F_W] = w0
                 self._fstate[i, _F_P] = p0[i]
                 self._fstate[i, _F_Z] = w0 + self.hertz_deflection(i, p0[i]) + zr[i]
                 # The wheel follows the static deflection line along the bay.
-                self._fstate[i, _F_V] = (float(nxt[i] @ p0) - w0) / self.dt
+                self._fstate[i, _F_V] = (float(nxt[i] @ loads) - w0) / self.dt
         self.initial = initial
 
     # -- state ---------------------------------------------------------------------------

@@ -1,0 +1,246 @@
+"""Local support defects as unknowns of the one stepper: a row provider that wraps another.
+
+:class:`DefectRows` wraps a wheel row provider (:class:`~.green_rows.PeriodicRows`
+or a varying-speed one) and adds S unknowns: the correction forces of the defect
+sleepers (:mod:`~.defect_sources`), with their laws
+(:class:`~.coupled_contact.SourceLaw`, from :func:`~.defect_sources.source_laws`).
+The stepper (:class:`~.vehicle_stepper.VehicleStepper`) sums the terms and solves
+every unknown together; nothing in it knows about defects.
+
+Terms per step (one full-range slot of the inner provider):
+
+* wheel <-> wheel: the inner provider's, unchanged;
+* defect <-> defect: constant rows (the periodic track between the defect sleepers);
+* wheel <-> defect: rows evaluated per step from 1-D tables while the wheel is in
+  the zone of influence (:mod:`~._defect_kernel`); no terms outside it.
+
+Example
+-------
+::
+
+    from wheelrail_ros.model import defects, defect_rows, green_matrix, parameters, vehicle_green
+    from wheelrail_ros.model.vehicle_stepper import VehicleStepper
+    model = parameters.preset("uic60")
+    green, _ = green_matrix.cached_green_matrix(model.track)
+    rows = defect_rows.DefectRows.for_green(vehicle_green.single_wheel(green),
+                                            model.track, [defects.Defect.voided(0.0)])
+    s = VehicleStepper(rows, model.wheel, model.contact, start=-6.0, laws=rows.laws)
+    out = s.advance(20000)
+    z = rows.receivers(out)["sleeper_displacement"]      # (n, S), m, downward
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from ._defect_kernel import _dynamic_rows
+from .defect_sources import (
+    DEFAULT_ZONE,
+    KIND_BALLAST,
+    check_time_domain,
+    defect_data,
+    source_laws,
+    source_rows,
+)
+from .defects import Defect, DefectError, defects_hash, sleeper_number
+from .green_rows import PeriodicRows
+from .green_table import _bary_weights, lobatto
+from .parameters import Track
+from .stepper import convolution_weights
+
+Real = npt.NDArray[np.float64]
+
+
+class DefectRows:
+    """A row provider: an inner wheel provider plus the defect sleepers' correction forces.
+
+    Parameters
+    ----------
+    inner : row provider
+        The wheels' rows (duck-typed, :mod:`~.green_rows`); it must have a term slot
+        over every lag (``lo = 0, hi = n_lags``).
+    track : Track
+        The periodic track of the inner provider's matrices.
+    defects : sequence of Defect
+        Vertical support defects (``voided``, ``gap=G``, ``ballast.*_z``, ``pad.*_z``).
+    settings : tuple
+        ``(dt, fmax_hz, df_hz, n_lags, nodes)`` of the inner provider's matrices.
+    zone : float
+        Zone of influence, m (:data:`~.defect_sources.DEFAULT_ZONE`): a wheel and a
+        defect sleeper farther apart do not interact.
+    cache_dir : str, Path, None or False
+        For :func:`~.defect_sources.defect_data` (False: no cache).
+    max_chunk : int
+        Steps per :meth:`terms` call (the per-step rows of a chunk are held at once).
+    """
+
+    def __init__(
+        self,
+        inner: Any,
+        track: Track,
+        defects: Sequence[Defect],
+        settings: tuple[float, float, float, int, int],
+        *,
+        zone: float = DEFAULT_ZONE,
+        cache_dir: str | Path | None | bool = None,
+        max_chunk: int = 64,
+    ) -> None:
+        if isinstance(zone, bool) or not (
+            isinstance(zone, (int, float)) and math.isfinite(zone) and zone > 0.0
+        ):
+            raise DefectError(f"the zone of influence must be a distance > 0 m, got {zone!r}")
+        dt, _, _, n_lags, nodes = settings
+        if int(inner.n_lags) != int(n_lags) or not math.isclose(inner.dt, dt, rel_tol=1e-12):
+            raise ValueError("the defect rows were made for another dt or memory than the rows")
+        full = np.flatnonzero((np.asarray(inner.lo) == 0) & (np.asarray(inner.hi) == n_lags))
+        if full.size == 0:
+            raise ValueError("the inner row provider has no term slot over every lag")
+        self.inner = inner
+        self.track = track
+        self.defects = check_time_domain(track, defects)
+        if not self.defects:
+            raise DefectError("DefectRows needs at least one support defect")
+        self.sources = source_laws(track, self.defects)
+        self.laws = self.sources.laws
+        self.zone = float(zone)
+        self.slot = int(full[0])
+        d = track.sleeper.spacing
+        self.sleepers = np.array([sleeper_number(x, d) for x in self.defects], dtype=np.int64)
+        self.sleeper_positions = self.sleepers * d
+        data, self.cache_path = defect_data(track, self.defects, settings, zone, cache_dir)
+        self.rail_table, self.sleeper_table = data.rail, data.sleeper
+        ns = self.sources.size
+        const = source_rows(data.elementary, self.sources)  # (S, S, N_t) g rows
+        self._const = convolution_weights(const.reshape(ns * ns, -1), dt) if ns else np.zeros(
+            (0, int(n_lags))
+        )  # fmt: skip
+        self.nodes = lobatto(int(nodes), d)
+        self.node_weights = _bary_weights(int(nodes))
+        self.hash = defects_hash(track, self.defects)
+        # The provider interface (green_rows.py), the inner's plus S unknowns.
+        self.offsets = tuple(inner.offsets)
+        self.n_wheels = len(self.offsets)
+        self.n_unknowns = int(inner.n_unknowns) + ns
+        self.n_lags = int(n_lags)
+        self.dt = float(inner.dt)
+        self.speed_range = tuple(inner.speed_range)
+        self.max_chunk = max(1, min(int(max_chunk), int(inner.max_chunk)))
+        self.w64, self.w32, self.split = inner.w64, inner.w32, inner.split
+        self.lo, self.hi = inner.lo, inner.hi
+        self.green = getattr(inner, "green", None)
+        self.precision = getattr(inner, "precision", "double")
+
+    @classmethod
+    def for_green(
+        cls, green: Any, track: Track, defects: Sequence[Defect], **kwargs: Any
+    ) -> DefectRows:
+        """Wrap :class:`~.green_rows.PeriodicRows` of a :class:`~.vehicle_green.VehicleGreen`."""
+        s = green.settings
+        inner = PeriodicRows(green, kwargs.pop("precision", "double"))
+        settings = (s.dt, s.fmax_hz, s.df_hz, green.shape[1], s.nodes)
+        return cls(inner, track, defects, settings, **kwargs)
+
+    @property
+    def n_sources(self) -> int:
+        """S, the defect unknowns."""
+        return self.sources.size
+
+    @property
+    def nbytes(self) -> int:
+        """Memory of the defect data (tables and constant rows), bytes."""
+        return int(self.rail_table.nbytes + self.sleeper_table.nbytes + self._const.nbytes)
+
+    def summary(self) -> dict[str, Any]:
+        """Plain data for a run's JSON."""
+        return {
+            "support_defects": [dft.spec() for dft in self.defects],
+            "track_sha256_with_defects": self.hash,
+            "defect_zone_m": self.zone,
+            "defect_unknowns": int(self.n_sources),
+        }
+
+    # -- the provider interface ------------------------------------------------------------
+    def terms(self, xs: Real, first: int) -> tuple[npt.NDArray[np.int64], Real, Real]:
+        """Return the inner provider's terms plus the defect pairs (:mod:`~.green_rows`)."""
+        t_in, c_in, d_in = self.inner.terms(xs, first)
+        k, n, _, n_slots = t_in.shape
+        u, ns, nt = self.n_unknowns, self.n_sources, self.n_lags
+        t_row = np.full((k, u, u, n_slots), -1, dtype=np.int64)
+        t_coef = np.zeros((k, u, u, n_slots))
+        t_row[:, :n, :n] = t_in
+        t_coef[:, :n, :n] = c_in
+        base = self.w64.shape[0] + d_in.shape[0]
+        if ns:
+            const = base + np.arange(ns * ns).reshape(ns, ns)
+            t_row[:, n:, n:, self.slot] = const[None]
+            t_coef[:, n:, n:, self.slot] = 1.0
+        dyn = np.empty((2 * k * n * ns, nt))
+        xs = np.ascontiguousarray(xs, dtype=float)
+        nn = self.nodes.size
+        count = _dynamic_rows(
+            xs, nt, np.asarray(self.offsets, dtype=float), self.sleeper_positions.astype(float),
+            self.sources.sleeper, self.sources.kind, self.rail_table, self.sleeper_table,
+            self.nodes, self.node_weights, float(self.track.sleeper.spacing), self.zone,
+            self.dt, base + ns * ns, t_row, t_coef, self.slot, dyn,
+            np.empty((n, xs.size, 2, nn)), np.empty((n, xs.size, 2)), np.empty(nt),
+        )  # fmt: skip
+        if not np.all(np.isfinite(dyn[:count])):
+            raise ValueError(
+                f"a wheel came within the zone of influence ({self.zone:g} m) of a defect "
+                "sleeper beyond the defect tables' reach; this is a bug, please report it"
+            )
+        return t_row, t_coef, np.concatenate([d_in, self._const, dyn[:count]])
+
+    # -- states and outputs ---------------------------------------------------------------
+    def receivers(self, out: dict[str, Real]) -> dict[str, Real]:
+        """Defect outputs from :meth:`VehicleStepper.advance`'s dict (downward, SI).
+
+        ``correction_force`` (n, S): R per source (downward on the sleeper, or on the
+        rail for a pad), N; ``sleeper_displacement`` (n, S): the sleeper's z for a
+        ballast source, NaN for a pad; ``pad_compression`` (n, S): w - z for a pad,
+        NaN for a ballast source.
+        """
+        n = self.n_wheels
+        force = -out["source_force"][:, n:]
+        recv = -out["receiver_displacement"][:, n:]
+        ballast = self.sources.kind == KIND_BALLAST
+        return {
+            "correction_force": force,
+            "sleeper_displacement": np.where(ballast[None], recv, np.nan),
+            "pad_compression": np.where(ballast[None], np.nan, recv),
+        }
+
+
+def static_state(laws: Sequence[Any], sums: Real, loads: Real, n_wheels: int) -> Real:
+    """Solve the static forces of the unknowns past the wheels under static ``loads``.
+
+    ``sums[u, s]``: the total weights (the static compliance) from source s to
+    receiver u; the laws are taken without their rates, a gap's side by an active
+    set. Returns the S forces (the stepper's sign).
+    """
+    n, ns = n_wheels, len(laws)
+    if ns == 0:
+        return np.zeros(0)
+    s_dw, s_dd = sums[n:, :n], sums[n:, n:]
+    w_p = s_dw @ np.asarray(loads, dtype=float)
+    closed = np.zeros(ns, dtype=bool)
+    for _ in range(2 * ns + 2):
+        k = np.array([law.stiffness + (law.gap_stiffness if c else 0.0)
+                      for law, c in zip(laws, closed, strict=True)])  # fmt: skip
+        p_ref = np.array([law.p_ref + law.stiffness * law.w_ref
+                          - (law.gap_stiffness * law.gap if c else 0.0)
+                          for law, c in zip(laws, closed, strict=True)])  # fmt: skip
+        # P = p_ref - k w with w = w_p + S_dd P
+        force = np.linalg.solve(np.eye(ns) + k[:, None] * s_dd, p_ref - k * w_p)
+        w = w_p + s_dd @ force
+        now = np.array([w[q] < -law.gap for q, law in enumerate(laws)])
+        if np.array_equal(now, closed):
+            return force
+        closed = now
+    raise DefectError("the static state of the gap defects does not settle")
