@@ -58,7 +58,7 @@ from .parameters import Track
 Real = npt.NDArray[np.float64]
 
 #: Default zone of influence, m: wheel-sleeper interactions beyond it are dropped.
-DEFAULT_ZONE = 6.0
+DEFAULT_ZONE = 9.0
 #: Overrides the time domain represents (vertical support only).
 TIME_DOMAIN_KEYS = ("ballast.stiffness_z", "ballast.damping_z", "pad.stiffness_z", "pad.damping_z")
 ROWS_FORMAT = "wheelrail_ros/defect-rows"

@@ -1,0 +1,165 @@
+"""Support defects in the time domain: the one stepper with defect unknowns (DefectRows).
+
+Cheap matrices throughout (coarse dt, short memory, low band): the checks are of
+the method (exactness, statics, convergence), not of the default accuracy.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from wheelrail_ros.model import defect_rows, defect_sources, defects, green_table, parameters
+from wheelrail_ros.model import green_matrix as gm
+from wheelrail_ros.model import vehicle_green as vg
+from wheelrail_ros.model.vehicle_stepper import VehicleStepper
+
+MODEL = parameters.preset("uic60")
+TRACK = MODEL.track
+P0 = MODEL.wheel.static_load
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory: pytest.TempPathFactory):  # noqa: ANN201
+    return tmp_path_factory.mktemp("defect-cache")
+
+
+def _green(cache, speed: float, dt: float, memory: float, fmax: float, nodes: int = 8):  # noqa: ANN001, ANN202
+    settings = gm.GreenMatrixSettings(speed=speed, dt=dt, memory=memory, fmax_hz=fmax, nodes=nodes)
+    green, _ = gm.cached_green_matrix(TRACK, settings, cache_dir=cache)
+    return vg.single_wheel(green)
+
+
+def _run(green, dfs, n_steps, start, zone=6.0, cache=None, initial="preloaded"):  # noqa: ANN001, ANN202
+    if not dfs:
+        s = VehicleStepper(green, MODEL.wheel, MODEL.contact, start=start, initial=initial)
+        return s, s.advance(n_steps), None
+    rows = defect_rows.DefectRows.for_green(green, TRACK, dfs, zone=zone, cache_dir=cache)
+    s = VehicleStepper(rows, MODEL.wheel, MODEL.contact, start=start, initial=initial,
+                       laws=rows.laws)  # fmt: skip
+    return s, s.advance(n_steps), rows
+
+
+def test_one_d_tables_equal_the_green_table(cache) -> None:  # noqa: ANN001
+    """The 1-D sleeper tables and the constant rows are the Green table's values."""
+    dt, n_lags = 2e-4, 51
+    rail, sleeper = defect_sources.sleeper_tables(TRACK, 1000.0, 4.0, dt, n_lags, 8, 3)
+    table = green_table.compute_green_table(TRACK, dt, 0.01, 1000.0, 4.0, 8, 1.8)
+    el = defect_sources.elementary_green(TRACK, [0, -2], 1000.0, 4.0, dt, n_lags)
+    m = np.arange(n_lags)
+    peak = np.abs(table.rail(0.0, 0.0, m)).max()
+    nodes = green_table.lobatto(8, 0.6)
+    for q, b in ((1, 3), (2, 5), (3, 0)):
+        xi = nodes[b] - q * 0.6
+        assert np.allclose(rail[q - 1, :, b], table.rail(0.0, xi, m), rtol=0, atol=1e-12 * peak)
+        assert np.allclose(sleeper[q - 1, :, b], table.sleeper(0, xi, m), atol=1e-12 * peak)
+    # rail 0 <- rail -1.2, sleeper 0 <- rail -1.2, and reciprocity rail <- sleeper
+    assert np.allclose(el[0, 2], table.rail(0.0, -1.2, m), atol=1e-12 * peak)
+    assert np.allclose(el[1, 2], table.sleeper(0, -1.2, m), atol=1e-12 * peak)
+    assert np.allclose(el[2, 1], el[1, 2], atol=1e-14 * peak)
+
+
+def test_regular_overrides_equal_the_periodic_run(cache) -> None:  # noqa: ANN001
+    """Every override at its regular value: the periodic path to 1e-12."""
+    green = _green(cache, 24.0, 2e-4, 0.02, 2000.0)
+    p, b, bal = TRACK.pad, TRACK.ballast, None
+    same = [
+        defects.Defect(0.0, {"ballast.stiffness_z": TRACK.ballast.stiffness_z,
+                             "ballast.damping_z": TRACK.ballast.damping_z,
+                             "pad.stiffness_z": p.stiffness_z, "pad.damping_z": p.damping_z}),
+        defects.Defect(0.6, {"pad.stiffness_z": p.stiffness_z}),
+        defects.Defect(1.8, {"ballast.damping_z": b.damping_z}),
+    ]  # fmt: skip
+    assert bal is None
+    n = 500  # 2.4 m: the wheel passes all three sleepers
+    _, ref, _ = _run(green, [], n, -0.6)
+    _, out, rows = _run(green, same, n, -0.6, cache=cache)
+    assert rows.n_sources == 4
+    assert np.abs(out["force"][:, 0] - ref["force"][:, 0]).max() < 1e-12 * P0
+    w = np.abs(ref["rail_displacement"][:, 0]).max()
+    assert np.abs(out["rail_displacement"][:, 0] - ref["rail_displacement"][:, 0]).max() < 1e-12 * w
+    assert np.all(rows.receivers(out)["correction_force"] == 0.0)
+
+
+def test_slow_wheel_over_voids_is_the_static_solution(cache) -> None:  # noqa: ANN001
+    """At 1.2 m/s the rail and sleeper follow the static defective track (frequency domain)."""
+    green = _green(cache, 1.2, 5e-4, 0.3, 500.0, nodes=10)
+    for dfs in ([defects.Defect.voided(0.0)], [defects.Defect.voided(0.0), defects.Defect.voided(-0.6)]):
+        s, out, rows = _run(green, dfs, 3000, -1.2, cache=cache)
+        x, w, p = out["position"][:, 0], out["rail_displacement"][:, 0], out["force"][:, 0]
+        pick = slice(None, None, 60)
+        ref = defects.receptance(TRACK, [0.0], x[pick], x[pick], dfs)[0].real * p[pick]
+        assert np.abs(w[pick] - ref).max() < 2e-3 * np.abs(ref).max()
+        z = rows.receivers(out)["sleeper_displacement"][:, -1]  # the void at 0 (sorted last)
+        zref = defects.sleeper_receptance(TRACK, [0.0], x[pick], 0, dfs)[0].real * p[pick]
+        assert np.abs(z[pick] - zref).max() < 2e-3 * np.abs(zref).max()
+        # the void softens the track: above it the rail goes 1.77x (one) or more down
+        assert w.max() > 1.7 * P0 * defects.receptance(TRACK, [0.0], 0.0, 0.0)[0].real
+
+
+def test_preloaded_start_above_a_void_is_static(cache) -> None:  # noqa: ANN001
+    green = _green(cache, 1.2, 5e-4, 0.3, 500.0, nodes=10)
+    dfs = [defects.Defect.voided(0.0)]
+    s, _, _ = _run(green, dfs, 0, 0.0, cache=cache)
+    ref = P0 * defects.receptance(TRACK, [0.0], 0.0, 0.0, dfs)[0].real
+    assert abs(s.rail_displacement[0] - ref) < 2e-3 * ref
+
+
+def test_gap_limits(cache) -> None:  # noqa: ANN001
+    """A gap that never closes is a void; one of 1 nm is the regular track."""
+    green = _green(cache, 24.0, 2e-4, 0.02, 2000.0)
+    n = 400
+    _, void, _ = _run(green, [defects.Defect.voided(0.0)], n, -1.2, cache=cache)
+    _, wide, _ = _run(green, [defects.Defect(0.0, gap=1.0)], n, -1.2, cache=cache)
+    assert np.abs(wide["force"] - void["force"]).max() < 1e-9 * P0
+    _, ref, _ = _run(green, [], n, -1.2)
+    _, tiny, rows = _run(green, [defects.Defect(0.0, gap=1e-9)], n, -1.2, cache=cache)
+    assert np.abs(tiny["force"][:, 0] - ref["force"][:, 0]).max() < 1e-5 * P0
+    # a gap between: the sleeper closes it above the wheel and not far away
+    _, mid, rows = _run(green, [defects.Defect(0.0, gap=4e-4)], n, -1.2, cache=cache)
+    z = rows.receivers(mid)["sleeper_displacement"][:, 0]
+    assert z.max() > 4e-4 and z[0] < 4e-4
+    assert void["force"][:, 0].max() > mid["force"][:, 0].max() > ref["force"][:, 0].max()
+
+
+def test_converges_in_dt(cache) -> None:  # noqa: ANN001
+    """The defect's effect on the contact force converges as dt halves."""
+    effects = {}
+    for dt in (5e-4, 2.5e-4, 1.25e-4):
+        green = _green(cache, 24.0, dt, 0.02, 800.0)
+        n, k = round(0.08 / dt), round(5e-4 / dt)
+        _, ref, _ = _run(green, [], n, -0.96)
+        _, out, _ = _run(green, [defects.Defect.voided(0.0)], n, -0.96, cache=cache)
+        effects[dt] = (out["force"][:, 0] - ref["force"][:, 0])[k - 1 :: k]
+    size = np.abs(effects[1.25e-4]).max()
+    e1 = np.abs(effects[5e-4] - effects[1.25e-4]).max()
+    e2 = np.abs(effects[2.5e-4] - effects[1.25e-4]).max()
+    print(f"void effect {size:.1f} N; error at 4 dt {e1:.2f} N, at 2 dt {e2:.2f} N")
+    assert size > 500.0  # the void changes the force by kN
+    assert e2 < 0.5 * e1 and e2 < 0.05 * size
+
+
+def test_converges_in_the_zone(cache) -> None:  # noqa: ANN001
+    green = _green(cache, 24.0, 2e-4, 0.02, 2000.0)
+    """Dropping wheel <-> sleeper interactions beyond the zone: the error falls with it."""
+    n = 4000  # -9.6 m to +9.6 m
+    zones = (2.4, 4.8, 7.2, 9.6)
+    out = {z: _run(green, [defects.Defect.voided(0.0)], n, -9.6, zone=z, cache=cache)[1]
+           for z in zones}  # fmt: skip
+    _, periodic, _ = _run(green, [], n, -9.6)
+    ref = out[9.6]["force"][:, 0]
+    effect = np.abs(ref - periodic["force"][:, 0]).max()
+    err = [np.abs(out[z]["force"][:, 0] - ref).max() for z in zones[:-1]]
+    print(f"void effect {effect:.1f} N; zone 2.4, 4.8, 7.2 m vs 9.6 m: force error", err, "N")
+    assert err[0] > 3 * err[1] > 9 * err[2]
+    assert err[2] < 1e-2 * effect
+
+
+def test_time_domain_refuses_other_overrides() -> None:
+    for key in ("pad.stiffness_x", "sleeper.mass", "ballast.stiffness_x"):
+        dft = defects.Defect(0.0, {key: 1e6})
+        with pytest.raises(defects.DefectError, match=f"{key} is not supported in the time"):
+            defect_sources.check_time_domain(TRACK, [dft])
+    with pytest.raises(defects.DefectError, match="zone of influence"):
+        defect_rows.DefectRows(None, TRACK, [defects.Defect.voided(0.0)], (1e-4, 1e3, 2.0, 11, 8),
+                               zone=-1.0)  # fmt: skip
