@@ -62,7 +62,7 @@ def test_one_d_tables_equal_the_green_table(cache) -> None:  # noqa: ANN001
 def test_regular_overrides_equal_the_periodic_run(cache) -> None:  # noqa: ANN001
     """Every override at its regular value: the periodic path to 1e-12."""
     green = _green(cache, 24.0, 2e-4, 0.02, 2000.0)
-    p, b, bal = TRACK.pad, TRACK.ballast, None
+    p, b = TRACK.pad, TRACK.ballast
     same = [
         defects.Defect(0.0, {"ballast.stiffness_z": TRACK.ballast.stiffness_z,
                              "ballast.damping_z": TRACK.ballast.damping_z,
@@ -70,7 +70,6 @@ def test_regular_overrides_equal_the_periodic_run(cache) -> None:  # noqa: ANN00
         defects.Defect(0.6, {"pad.stiffness_z": p.stiffness_z}),
         defects.Defect(1.8, {"ballast.damping_z": b.damping_z}),
     ]  # fmt: skip
-    assert bal is None
     n = 500  # 2.4 m: the wheel passes all three sleepers
     _, ref, _ = _run(green, [], n, -0.6)
     _, out, rows = _run(green, same, n, -0.6, cache=cache)
@@ -84,7 +83,8 @@ def test_regular_overrides_equal_the_periodic_run(cache) -> None:  # noqa: ANN00
 def test_slow_wheel_over_voids_is_the_static_solution(cache) -> None:  # noqa: ANN001
     """At 1.2 m/s the rail and sleeper follow the static defective track (frequency domain)."""
     green = _green(cache, 1.2, 5e-4, 0.3, 500.0, nodes=10)
-    for dfs in ([defects.Defect.voided(0.0)], [defects.Defect.voided(0.0), defects.Defect.voided(-0.6)]):
+    one, two = [defects.Defect.voided(0.0)], [defects.Defect.voided(0.0), defects.Defect.voided(-0.6)]
+    for dfs in (one, two):
         s, out, rows = _run(green, dfs, 3000, -1.2, cache=cache)
         x, w, p = out["position"][:, 0], out["rail_displacement"][:, 0], out["force"][:, 0]
         pick = slice(None, None, 60)
