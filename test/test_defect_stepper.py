@@ -83,7 +83,8 @@ def test_regular_overrides_equal_the_periodic_run(cache) -> None:  # noqa: ANN00
 def test_slow_wheel_over_voids_is_the_static_solution(cache) -> None:  # noqa: ANN001
     """At 1.2 m/s the rail and sleeper follow the static defective track (frequency domain)."""
     green = _green(cache, 1.2, 5e-4, 0.3, 500.0, nodes=10)
-    one, two = [defects.Defect.voided(0.0)], [defects.Defect.voided(0.0), defects.Defect.voided(-0.6)]
+    one = [defects.Defect.voided(0.0)]
+    two = [*one, defects.Defect.voided(-0.6)]
     for dfs in (one, two):
         s, out, rows = _run(green, dfs, 3000, -1.2, cache=cache)
         x, w, p = out["position"][:, 0], out["rail_displacement"][:, 0], out["force"][:, 0]
