@@ -101,16 +101,24 @@ def vehicle_document(
     from ..model.vehicle_simulation import simulate_vehicle
 
     offsets = args.wheels
+    from . import _defects
+
     own, own_specs = wheel_defects(args, len(offsets))
+    if getattr(args, "support_defect", None) and args.green is not None:
+        raise CLIError("--green with --wheels and --support-defect: not supported (the cache is)")
     vehicle, source = _vehicle_green(args, model, offsets)
+    rows = None
+    if getattr(args, "support_defect", None):
+        rows = _defects.rows_for(args, model.track, vehicle)
     with progress_bar(args.quiet, "simulate") as progress:
         result = simulate_vehicle(
             vehicle, model.wheel, model.contact, args.duration, exc, own,
             start=args.start, initial=args.initial, coupling=args.coupling,
-            contact_law=contact_law, progress=progress,
+            contact_law=contact_law, progress=progress, defect_rows=rows,
         )  # fmt: skip
     cross = {"cross_reach_m": vehicle.reach_m,
-             "cross_dropped_max_abs_m_per_n_s": vehicle.dropped_max_abs}  # fmt: skip
+             "cross_dropped_max_abs_m_per_n_s": vehicle.dropped_max_abs,
+             **_defects.document(result, args.window)}  # fmt: skip
     return result_document(
         args, model, result, source, vehicle.settings, specs, own_specs, contact_law, cross
     )

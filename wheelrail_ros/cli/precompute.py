@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from ..model import parameters
-from . import _vehicle
+from . import _defects, _vehicle
 from ._options import load_model, matrix_settings
 from ._util import (
     CLIError,
@@ -83,6 +83,7 @@ def _add_precompute(subparsers: Subparsers) -> None:
         help="write into (or reuse from) the cache and print the path (the default)",
     )
     _vehicle.add_precompute_option(p)
+    _defects.add_options(p, simulate=False)
     p.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
     p.add_argument(
         "--kernel",
@@ -105,6 +106,8 @@ def _run_precompute(args: argparse.Namespace) -> int:
         parent = Path(args.output).resolve().parent
         if not parent.is_dir():
             raise CLIError(f"cannot write {args.output!r}: no such directory {str(parent)!r}")
+    if args.support_defect:
+        return _defects.run_precompute(args, model, settings)
     if args.wheels is not None and len(args.wheels) > 1:
         return _vehicle.run_precompute(args, model, settings)
     start = time.perf_counter()

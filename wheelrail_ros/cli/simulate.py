@@ -31,7 +31,7 @@ import numpy as np
 
 from .. import __version__
 from ..model import parameters
-from . import _speed, _vehicle
+from . import _defects, _speed, _vehicle
 from ._guards import check_run, partial_output
 from ._util import (
     CLIError,
@@ -226,6 +226,7 @@ def _add_simulate(subparsers: Subparsers) -> None:
     )
     _vehicle.add_simulate_options(model)
     _speed.add_simulate_options(model)
+    _defects.add_options(model)
     model.add_argument(
         "--sleeper-displacement",
         "--sleeper",
@@ -332,7 +333,7 @@ def _green_matrix(
         if getattr(args, attr) is not None
     }
     if args.green is not None:
-        matrix = loaded if loaded is not None else green_matrix.load_green_matrix(args.green)
+        matrix = loaded if loaded is not None else _defects.load_green(args, model.track)[0]
         if parameters.parameter_hash(matrix.track) != parameters.parameter_hash(model.track):
             raise CLIError(
                 f"--green {args.green!r} was computed for another track than --track "
@@ -403,6 +404,8 @@ def simulate_document(args: argparse.Namespace, loaded_green: Any = None) -> dic
     exc, specs = _excitation(args.excitation)
     contact_law = "linear" if args.linear is not None else "hertz"
     if _speed.varying(args):
+        if args.support_defect:
+            raise CLIError("--support-defect with a varying speed is not supported yet")
         return _speed.speed_document(args, model, exc, specs, contact_law)
     if args.wheels is not None:
         return _vehicle.vehicle_document(args, model, exc, specs, contact_law)
@@ -410,22 +413,21 @@ def simulate_document(args: argparse.Namespace, loaded_green: Any = None) -> dic
         raise CLIError("--wheel-excitation needs --wheels (e.g. --wheels 0)")
     from ..model import simulation
 
+    data = run = None
+    if args.support_defect and args.green is not None and loaded_green is None:
+        loaded_green, data = _defects.load_green(args, model.track)
     matrix, green_source = _green_matrix(args, model, loaded_green)
     with progress_bar(args.quiet, "simulate") as progress, partial_output(args.output):
-        result = simulation.simulate(
-            matrix,
-            model.wheel,
-            model.contact,
-            args.duration,
-            exc,
-            start=args.start,
-            initial=args.initial,
-            coupling=args.coupling,
-            contact_law=contact_law,
-            sleeper=args.sleeper,
-            progress=progress,
-        )
-    return result_document(args, model, result, green_source, matrix.settings, specs, {})
+        if args.support_defect:
+            result, run = _defects.run_single(args, matrix, data, model, exc, contact_law, progress)
+        else:
+            result = simulation.simulate(
+                matrix, model.wheel, model.contact, args.duration, exc, start=args.start,
+                initial=args.initial, coupling=args.coupling, contact_law=contact_law,
+                sleeper=args.sleeper, progress=progress,
+            )  # fmt: skip
+    extra = {} if run is None else _defects.document(run, args.window)
+    return result_document(args, model, result, green_source, matrix.settings, specs, extra)
 
 
 def result_document(

@@ -43,6 +43,7 @@ from ._defect_kernel import _dynamic_rows
 from .defect_sources import (
     DEFAULT_ZONE,
     KIND_BALLAST,
+    DefectData,
     check_time_domain,
     defect_data,
     source_laws,
@@ -78,6 +79,8 @@ class DefectRows:
         For :func:`~.defect_sources.defect_data` (False: no cache).
     max_chunk : int
         Steps per :meth:`terms` call (the per-step rows of a chunk are held at once).
+    data : DefectData, optional
+        The defect data already at hand (from a file, :func:`load_defective_green`).
     """
 
     def __init__(
@@ -90,6 +93,7 @@ class DefectRows:
         zone: float = DEFAULT_ZONE,
         cache_dir: str | Path | None | bool = None,
         max_chunk: int = 64,
+        data: DefectData | None = None,
     ) -> None:
         if isinstance(zone, bool) or not (
             isinstance(zone, (int, float)) and math.isfinite(zone) and zone > 0.0
@@ -113,7 +117,10 @@ class DefectRows:
         d = track.sleeper.spacing
         self.sleepers = np.array([sleeper_number(x, d) for x in self.defects], dtype=np.int64)
         self.sleeper_positions = self.sleepers * d
-        data, self.cache_path = defect_data(track, self.defects, settings, zone, cache_dir)
+        self.cache_path = None
+        if data is None:
+            data, self.cache_path = defect_data(track, self.defects, settings, zone, cache_dir)
+        self.data = data
         self.rail_table, self.sleeper_table = data.rail, data.sleeper
         ns = self.sources.size
         const = source_rows(data.elementary, self.sources)  # (S, S, N_t) g rows
@@ -244,3 +251,115 @@ def static_state(laws: Sequence[Any], sums: Real, loads: Real, n_wheels: int) ->
             return force
         closed = now
     raise DefectError("the static state of the gap defects does not settle")
+
+
+# --------------------------------------------------------------------------- files
+
+DEFECTIVE_FORMAT = "wheelrail_ros/defective-green-matrix"
+DEFECTIVE_VERSION = 1
+
+
+def save_defective_green(path: str | Path, green: Any, rows: DefectRows) -> None:
+    """Write the Green matrix with the defect data of ``rows`` into one checked file.
+
+    Format ``wheelrail_ros/defective-green-matrix`` v1 (.npz, no pickle): the periodic
+    Green matrix (its metadata nested) and the defects' 1-D tables and constant rows,
+    with the defects, their hash (:func:`~.defects.defects_hash`) and the zone in the
+    metadata; SHA-256 of the metadata and of the arrays.
+    """
+    import json
+
+    from . import cache
+    from .green_matrix import _content_hash, _sha256
+
+    meta = _defective_meta(green, rows)
+    text = json.dumps(meta, sort_keys=True)
+    arrays = {
+        "rail": green.rail, "sleeper": green.sleeper, "defect_rail": rows.data.rail,
+        "defect_sleeper": rows.data.sleeper, "defect_elementary": rows.data.elementary,
+    }  # fmt: skip
+    with cache.atomic_write(Path(path)) as fh:
+        np.savez(fh, metadata_json=np.array(text), metadata_sha256=np.array(_sha256(text.encode())),
+                 content_sha256=np.array(_content_hash(arrays)), **arrays)  # fmt: skip
+
+
+def _defective_meta(green: Any, rows: DefectRows) -> dict[str, Any]:
+    return {
+        "format": DEFECTIVE_FORMAT,
+        "version": DEFECTIVE_VERSION,
+        "green_matrix": green.metadata(),
+        "support_defects": [dft.as_dict() for dft in rows.defects],
+        "support_defects_spec": [dft.spec() for dft in rows.defects],
+        "track_sha256_with_defects": rows.hash,
+        "defect_zone_m": rows.zone,
+    }
+
+
+def load_defective_green(
+    path: str | Path, track: Track, defects: Sequence[Defect], zone: float = DEFAULT_ZONE
+) -> tuple[Any, DefectData]:
+    """Load a file of :func:`save_defective_green` made for exactly ``track`` and ``defects``.
+
+    Returns ``(GreenMatrix, DefectData)``. A periodic Green matrix file, a file made
+    for other defects, another zone or another track is refused, naming the file and
+    what differs (:class:`~.green_matrix.GreenMatrixFileError`).
+    """
+    import json
+
+    from .green_matrix import (
+        FORMAT_NAME,
+        GreenMatrix,
+        GreenMatrixFileError,
+        load_green_matrix,
+        read_checked_npz,
+    )
+
+    path = Path(path)
+    where = f"Green matrix file {path}"
+    try:
+        meta, arrays = read_checked_npz(
+            path, what="defective Green matrix file", format_name=DEFECTIVE_FORMAT,
+            version=DEFECTIVE_VERSION,
+            arrays=("rail", "sleeper", "defect_rail", "defect_sleeper", "defect_elementary"),
+            recompute="wheelrail precompute --support-defect ...",
+        )  # fmt: skip
+    except GreenMatrixFileError as exc:
+        periodic = f"format {FORMAT_NAME!r}" in str(exc)
+        if not periodic and "missing" in str(exc):
+            try:  # a periodic Green matrix file lacks the defect arrays
+                load_green_matrix(path)
+                periodic = True
+            except GreenMatrixFileError:
+                pass
+        if periodic:
+            raise GreenMatrixFileError(
+                f"{where} is a Green matrix of the periodic track; a track with support "
+                "defects needs a file from `wheelrail precompute --support-defect ... -o FILE`"
+            ) from None
+        raise
+    specs = ", ".join(dft.spec() for dft in check_time_domain(track, defects))
+    if meta.get("track_sha256_with_defects") != defects_hash(track, defects):
+        raise GreenMatrixFileError(
+            f"{where} was made for the support defects "
+            f"{', '.join(meta.get('support_defects_spec', [])) or '(none)'} of its track, not "
+            f"for {specs} on this one (--track and --support-defect must match the file's)"
+        )
+    if not math.isclose(float(meta.get("defect_zone_m", math.nan)), zone, rel_tol=1e-12):
+        raise GreenMatrixFileError(
+            f"{where} was made for a zone of influence of {meta.get('defect_zone_m')!r} m, "
+            f"not {zone:g} m"
+        )
+    inner = dict(meta["green_matrix"])
+    from .green_matrix import GreenMatrixSettings, _metadata
+
+    try:
+        settings = GreenMatrixSettings(**inner["settings"])
+    except (TypeError, ValueError) as exc:
+        raise GreenMatrixFileError(f"{where}: invalid settings inside: {exc}") from None
+    if json.dumps(_metadata(track, settings, arrays["rail"].shape), sort_keys=True) != json.dumps(
+        inner, sort_keys=True
+    ):
+        raise GreenMatrixFileError(f"{where}: its matrix was made for another track or shape")
+    green = GreenMatrix(track, settings, arrays["rail"], arrays["sleeper"])
+    data = DefectData(arrays["defect_rail"], arrays["defect_sleeper"], arrays["defect_elementary"])
+    return green, data

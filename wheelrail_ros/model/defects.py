@@ -58,6 +58,8 @@ SUPPORT_FIELDS: dict[str, tuple[str, ...]] = {
     "ballast": ("stiffness_x", "stiffness_z", "damping_x", "damping_z"),
 }
 _POSITIVE = {"sleeper.mass", "sleeper.rotary_inertia"}
+#: Farthest sleeper position, m (as the command line's positions).
+MAX_POSITION_M = 1e6
 #: The shorthand ``voided``: a sleeper hanging over a void, no vertical ballast.
 VOIDED: dict[str, float] = {"ballast.stiffness_z": 0.0, "ballast.damping_z": 0.0}
 
@@ -94,6 +96,11 @@ class Defect:
         x = _number(self.sleeper_x, "sleeper position")
         object.__setattr__(self, "sleeper_x", x)
         where = f"support defect at {x:g} m"
+        if abs(x) > MAX_POSITION_M:
+            raise DefectError(
+                f"{where}: beyond +-{MAX_POSITION_M:g} m from the origin (the position within "
+                "a bay would be lost to round-off)"
+            )
         if not isinstance(self.overrides, (Mapping, tuple)):
             raise DefectError(f"{where}: overrides must be a mapping of dotted names to values")
         items = dict(self.overrides)

@@ -306,7 +306,7 @@ class SimulationResult:
         ``force_min_n``, ``force_max_n``, ``force_mean_n``,
         ``force_rms_dynamic_n`` (RMS of P - mean, the paper's "effective
         dynamic force"), ``window_s`` ([start, end]) and ``bays`` (the window
-        length in sleeper bays), ``rail_displacement_mean_m`` and
+        length in sleeper bays), ``rail_displacement_mean_m``, ``rail_displacement_max_m`` and
         ``wheel_displacement_mean_m`` (w and z_w). Over the whole run: ``peak_force_n`` and
         ``peak_time_s``, ``contact_loss_s`` (list of [start, end]) and
         ``impacts`` (list of {time_s, force_n}).
@@ -326,6 +326,7 @@ class SimulationResult:
             "force_mean_n": mean,
             "force_rms_dynamic_n": float(np.sqrt(np.mean((p - mean) ** 2))),
             "rail_displacement_mean_m": float(self.rail_displacement_m[sl].mean()),
+            "rail_displacement_max_m": float(self.rail_displacement_m[sl].max()),
             "wheel_displacement_mean_m": float(self.wheel_displacement_m[sl].mean()),
             "peak_force_n": float(self.force_n[k]),
             "peak_time_s": float(self.time_s[k]),

@@ -41,6 +41,8 @@ class VehicleResult:
 
     offsets: tuple[float, ...]
     wheels: tuple[SimulationResult, ...]
+    #: With support defects: ``DefectRows.receivers`` of the run and the rows' summary.
+    defects: dict[str, Any] | None = None
 
     def summary(self, window: tuple[float, float] | None = None) -> dict[str, Any]:
         """Statistics of the whole vehicle, and ``wheels``: one summary per wheel.
@@ -114,6 +116,8 @@ def simulate_vehicle(
     static_load: npt.ArrayLike | None = None,
     wheel_displacement: npt.ArrayLike | None = None,
     progress: Any = None,
+    support_defects: Sequence[Any] = (),
+    defect_rows: Any = None,
 ) -> VehicleResult:
     """Run N wheels on one rail for ``duration`` seconds.
 
@@ -138,15 +142,26 @@ def simulate_vehicle(
         P0 or z_w per step and wheel.
     progress : callable, optional
         Called as ``progress("simulate", fraction)``.
+    support_defects : sequence of Defect, optional
+        Local support defects of the track (``docs/defects.md``): their correction
+        forces join the run as unknowns of :class:`~.defect_rows.DefectRows` (or give
+        ``defect_rows``, made for ``green``).
     """
     s = green.settings
     duration, n_steps = steps_for_duration(duration, s.dt)
     n = len(green.offsets)
     if n_steps * n > MAX_STEPS:
         raise ValueError(f"duration {duration:g} s is {n_steps} steps of {n} wheels, too many")
+    rows: Any = green
+    if support_defects and defect_rows is None:
+        from .defect_rows import DefectRows
+
+        defect_rows = DefectRows.for_green(green, green.track, support_defects)
+    if defect_rows is not None:
+        rows = defect_rows
     stepper = VehicleStepper(
-        green, wheels, contacts, coupling=coupling, contact_law=contact_law, start=start,
-        initial=initial,
+        rows, wheels, contacts, coupling=coupling, contact_law=contact_law, start=start,
+        initial=initial, laws=() if defect_rows is None else defect_rows.laws,
     )  # fmt: skip
     if isinstance(excitation, Excitation) or excitation is None:
         rail = excitation if excitation is not None else combine(())
@@ -227,8 +242,12 @@ def simulate_vehicle(
                     float(stepper.linear_stiffness[i]) if contact_law == "linear" else None
                 ),
                 excitation=describe(per_wheel[i]),
-                track_sha256=parameter_hash(green.track),
+                track_sha256=(parameter_hash(green.track) if defect_rows is None
+                              else defect_rows.hash),  # fmt: skip
                 green=s,
             )
         )
-    return VehicleResult(tuple(green.offsets), tuple(results))
+    extra = None
+    if defect_rows is not None:
+        extra = {**defect_rows.summary(), **defect_rows.receivers(out), "rows": defect_rows}
+    return VehicleResult(tuple(green.offsets), tuple(results), extra)
