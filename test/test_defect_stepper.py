@@ -6,6 +6,13 @@ the method (exactness, statics, convergence), not of the default accuracy.
 
 from __future__ import annotations
 
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -164,3 +171,89 @@ def test_time_domain_refuses_other_overrides() -> None:
     with pytest.raises(defects.DefectError, match="zone of influence"):
         defect_rows.DefectRows(None, TRACK, [defects.Defect.voided(0.0)], (1e-4, 1e3, 2.0, 11, 8),
                                zone=-1.0)  # fmt: skip
+
+
+# --------------------------------------------------------------------------- command line
+
+CHEAP = ["--dt", "2e-4", "--memory", "0.02", "--fmax", "2000", "--nodes", "8"]
+
+
+@pytest.fixture(scope="module")
+def script() -> str:
+    here = Path(sys.executable).parent / "wheelrail"
+    exe = str(here) if here.exists() else shutil.which("wheelrail")
+    if exe is None:
+        pytest.skip("`wheelrail` is not installed (run through ./scripts/test.sh)")
+    return exe
+
+
+def _cli(script, cache, cwd, *args):  # noqa: ANN001, ANN202
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    env.update({"MPLBACKEND": "Agg", "WHEELRAIL_CACHE_DIR": str(cache)})
+    return subprocess.run([script, *args], cwd=cwd, env=env, capture_output=True, text=True,
+                          timeout=300)  # fmt: skip
+
+
+def _one_error(proc) -> str:  # noqa: ANN001
+    assert proc.returncode == 2, (proc.returncode, proc.stderr, proc.stdout[-300:])
+    lines = proc.stderr.strip().splitlines()
+    assert "Traceback" not in proc.stderr and len(lines) == 1, proc.stderr
+    assert lines[0].startswith("wheelrail: error: ")
+    return lines[0]
+
+
+def test_cli_simulate_and_files(script, cache, tmp_path) -> None:  # noqa: ANN001
+    """simulate/precompute --support-defect through the console script, files refused by name."""
+    zone = ["--defect-zone", "3"]
+    run = ["simulate", *CHEAP, *zone, "--duration", "0.05", "--start", "-0.96", "--json", "-q"]
+    proc = _cli(script, cache, tmp_path, *run, "--support-defect", "0:voided")
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads(proc.stdout)
+    reg = json.loads(_cli(script, cache, tmp_path, *run).stdout)
+    assert doc["support_defects"] == ["0:voided"] and doc["defect_zone_m"] == 3.0
+    assert doc["track_sha256"] == defects.defects_hash(TRACK, [defects.Defect.voided(0.0)])
+    assert doc["track_sha256"] != reg["track_sha256"]
+    assert doc["rail_displacement_max_m"] > 1.5 * reg["rail_displacement_max_m"]
+    assert doc["rail_displacement_mean_m"] > reg["rail_displacement_mean_m"]
+    (src,) = doc["defect_sources"]
+    assert src["kind"] == "ballast" and src["sleeper_displacement_max_m"] > 1e-3
+    # the library run gives the same numbers
+    green = _green(cache, 24.0, 2e-4, 0.02, 2000.0)
+    _, out, rows = _run(green, [defects.Defect.voided(0.0)], 250, -0.96, zone=3.0, cache=cache)
+    assert abs(out["force"][:, 0].max() - doc["peak_force_n"]) < 1e-6
+    # files: a defective file for its defects only, a periodic one never for defects
+    pre = ["precompute", *CHEAP, *zone, "-q"]
+    assert _cli(script, cache, tmp_path, *pre, "--support-defect", "0:voided", "-o", "v.npz"
+                ).returncode == 0  # fmt: skip
+    assert _cli(script, cache, tmp_path, *pre, "-o", "p.npz").returncode == 0
+    sim = ["simulate", "--duration", "0.05", "--start", "-0.96", "--json", "-q", *zone]
+    ok = _cli(script, cache, tmp_path, *sim, "--green", "v.npz", "--support-defect", "0:voided")
+    assert ok.returncode == 0 and json.loads(ok.stdout)["peak_force_n"] == doc["peak_force_n"]
+    line = _one_error(_cli(script, cache, tmp_path, *sim, "--green", "p.npz",
+                           "--support-defect", "0:voided"))  # fmt: skip
+    assert "p.npz is a Green matrix of the periodic track" in line
+    line = _one_error(_cli(script, cache, tmp_path, *sim, "--green", "v.npz"))
+    assert "made for a track with support defects" in line
+    line = _one_error(_cli(script, cache, tmp_path, *sim, "--green", "v.npz",
+                           "--support-defect", "0.6:voided"))  # fmt: skip
+    assert "made for the support defects 0:voided" in line
+
+
+@pytest.mark.parametrize(
+    ("spec", "message"),
+    [
+        (["0:pad.stiffness_x=1e6"], "pad.stiffness_x is not supported in the time domain"),
+        (["0.3:voided"], "not at a sleeper"),
+        (["0:voided", "--support-defect", "0:gap=1e-3"], "two support defects on the sleeper"),
+        (["0:gap=0"], "gap must be > 0 m"),
+        (["0:ballast.stiffness_z=-1"], "must be >= 0"),
+        (["0:voided", "--defect-zone", "0"], "--defect-zone"),
+        (["0:voided", "--sleeper-displacement"], "not available with --support-defect"),
+        (["2e6:voided"], "beyond +-1e+06 m"),
+        (["x:voided"], "is not a number"),
+    ],
+)
+def test_cli_hostile_defects(script, cache, tmp_path, spec, message) -> None:  # noqa: ANN001
+    proc = _cli(script, cache, tmp_path, "simulate", *CHEAP, "--duration", "0.01", "-q",
+                "--support-defect", *spec)  # fmt: skip
+    assert message in _one_error(proc)

@@ -48,29 +48,30 @@ def _bay_basis(x: float, nodes: Real, weights: Real, d: float, lout: Real, cout:
 
 @_jit
 def _combo(
-    rail1: Real, sl1: Real, kind: int, m: int, x: float, xs: float, ks: int, lb: Real,
-    cb: Real, p: int,
+    rail1: Real, sl1: Real, kind: int, m: int, x: float, xs: float, ks: int, lbuf: Real,
+    cbuf: Real, i: int, p: int,
 ) -> float:  # fmt: skip
-    """Return the source's combination of the 1-D tables at lag m, load at x (basis ``lb[p]``).
+    """Return the source's combination of the 1-D tables at lag m for a load at x.
 
-    Kind 0 (ballast): the sleeper; kind 1 (pad): the rail minus the sleeper.
+    Kind 0 (ballast): the sleeper; kind 1 (pad): the rail minus the sleeper. The
+    position's basis is ``lbuf[i, p]`` (indexed, not sliced: a view per lag would cost
+    more than the sum).
     """
     v = 0 if x <= xs else 1
-    q = ks + int(cb[p, 0]) if v == 0 else int(cb[p, 1]) - ks
-    n = lb.shape[2]
+    q = ks + int(cbuf[i, p, 0]) if v == 0 else int(cbuf[i, p, 1]) - ks
+    n = lbuf.shape[3]
     if q < 1:  # the load at the sleeper itself (within round-off)
         g = sl1[0, m, n - 1]
         return rail1[0, m, n - 1] - g if kind == 1 else g
     if q > sl1.shape[0]:
         return math.nan
     g = 0.0
-    for c in range(n):
-        g += sl1[q - 1, m, c] * lb[p, v, c]
     if kind == 1:
-        r = 0.0
         for c in range(n):
-            r += rail1[q - 1, m, c] * lb[p, v, c]
-        g = r - g
+            g += (rail1[q - 1, m, c] - sl1[q - 1, m, c]) * lbuf[i, p, v, c]
+        return g
+    for c in range(n):
+        g += sl1[q - 1, m, c] * lbuf[i, p, v, c]
     return g
 
 
@@ -83,6 +84,20 @@ def _weights_into(row: Real, dt: float, out: Real) -> None:
     for m in range(1, n - 1):
         out[m] = c * (row[m - 1] + 4.0 * row[m] + row[m + 1])
     out[n - 1] = c * (2.0 * row[n - 1] + row[n - 2])
+
+
+@_jit
+def _dot_rows(rail1: Real, sl1: Real, kind: int, q: int, basis: Real, row: Real) -> None:
+    """``row[m] = table[q, m] . basis`` for every lag (the sleeper's, or the rail's minus it)."""
+    for m in range(row.size):
+        g = 0.0
+        if kind == 1:
+            for c in range(basis.size):
+                g += (rail1[q, m, c] - sl1[q, m, c]) * basis[c]
+        else:
+            for c in range(basis.size):
+                g += sl1[q, m, c] * basis[c]
+        row[m] = g
 
 
 @_jit
@@ -103,6 +118,8 @@ def _dynamic_rows(
     n_wheels = offsets.size
     n_src = src_sl.size
     n_steps = xs.size - n_lags
+    nq = sl1.shape[0]
+    nn = nodes.size
     count = 0
     for i in range(n_wheels):
         for p in range(xs.size):
@@ -116,21 +133,38 @@ def _dynamic_rows(
                 ks = round(xs_ / d)
                 kind = src_kind[s]
                 if abs(x - xs_) <= zone:  # wheel i <- source s: one position, every lag
-                    for m in range(n_lags):
-                        row[m] = _combo(rail1, sl1, kind, m, x, xs_, ks, lbuf[i], cbuf[i], now)
+                    v = 0 if x <= xs_ else 1
+                    q = ks + int(cbuf[i, now, 0]) if v == 0 else int(cbuf[i, now, 1]) - ks
+                    if q < 1 or q > nq:
+                        for m in range(n_lags):
+                            row[m] = _combo(rail1, sl1, kind, m, x, xs_, ks, lbuf, cbuf, i, now)
+                    else:
+                        _dot_rows(rail1, sl1, kind, q - 1, lbuf[i, now, v], row)
                     _weights_into(row, dt, d64[count])
                     t_row[k, i, n_wheels + s, slot] = first_row + count
                     t_coef[k, i, n_wheels + s, slot] = 1.0
                     count += 1
                 near = False
                 for m in range(n_lags):  # source s <- wheel i: the wheel's past positions
-                    xp = xs[now - m] - offsets[i]
+                    p = now - m
+                    xp = xs[p] - offsets[i]
                     if abs(xp - xs_) > zone:
                         row[m] = 0.0
+                        continue
+                    near = True
+                    v = 0 if xp <= xs_ else 1
+                    q = ks + int(cbuf[i, p, 0]) if v == 0 else int(cbuf[i, p, 1]) - ks
+                    if q < 1 or q > nq:
+                        row[m] = _combo(rail1, sl1, kind, m, xp, xs_, ks, lbuf, cbuf, i, p)
+                        continue
+                    g = 0.0  # _combo written out: this is the hot loop
+                    if kind == 1:
+                        for c in range(nn):
+                            g += (rail1[q - 1, m, c] - sl1[q - 1, m, c]) * lbuf[i, p, v, c]
                     else:
-                        near = True
-                        row[m] = _combo(rail1, sl1, kind, m, xp, xs_, ks, lbuf[i], cbuf[i],
-                                        now - m)  # fmt: skip
+                        for c in range(nn):
+                            g += sl1[q - 1, m, c] * lbuf[i, p, v, c]
+                    row[m] = g
                 if near:
                     _weights_into(row, dt, d64[count])
                     t_row[k, n_wheels + s, i, slot] = first_row + count

@@ -92,7 +92,7 @@ class DefectRows:
         *,
         zone: float = DEFAULT_ZONE,
         cache_dir: str | Path | None | bool = None,
-        max_chunk: int = 64,
+        max_chunk: int = 256,
         data: DefectData | None = None,
     ) -> None:
         if isinstance(zone, bool) or not (

@@ -14,28 +14,31 @@ Per defect sleeper j there are two elementary points, the rail above it (at
   and ``-R`` on the sleeper, law receiver the pad's compression ``w - z``,
   ``R = -(dk u + dc u')``.
 
-Per step the stepper convolves (eq. (40), the same weights as the wheels):
+Per step the stepper convolves (eq. (40), the same weights as the wheels;
+:class:`~.defect_rows.DefectRows` provides the rows):
 
 * wheel <- source: the sleeper (and rail) at ``s_j`` per impulse on the rail at the
-  wheel, by reciprocity the rail at the wheel per impulse at ``s_j``: the Green
-  table at the wheel's present position;
-* receiver <- wheel: the table at the wheel's past positions;
+  wheel, by reciprocity the rail at the wheel per impulse at ``s_j``: the 1-D
+  tables (:func:`sleeper_tables`) at the wheel's present position;
+* receiver <- wheel: the same tables at the wheel's past positions;
 * receiver <- source: constant in time, the periodic track's responses between the
   defect sleepers (:func:`elementary_green`, from
   :meth:`~wheelrail_ros.model.track.PeriodicTrack.rail_response_tensor` by the
-  Filon transform of the table).
+  Filon transform of the Green table).
 
-The rates ``z'`` are BDF2 on the step grid (second order, like the convolution,
-and L-stable: a stiff damper does not ring). A **gap** ``G`` (a hanging sleeper)
-has the regular ballast's force removed and the gap ballast's
-``F = [k_g (z - G) + c_g z']_+`` for ``z > G`` put back; a closing damper makes F
-jump, where the sleeper is held at ``z = G`` (the set-valued law). Its active set
-(open, closed, held) is iterated each step with the wheels' contact solve.
+All of them are Green functions of the *periodic* track, which decay within the
+usual memory; the long ringing of a voided sleeper comes out of the feedback
+through the correction forces and is not truncated by the memory.
+
+The laws are :class:`~.coupled_contact.SourceLaw` (the stepper's backward-difference
+rates). A **gap** ``G`` (a hanging sleeper) removes the regular ballast's force and
+puts the gap ballast's ``k_g (z - G) + c_g z'`` back while ``z > G`` (two-sided:
+while closed the ballast could also pull).
 
 **Zone of influence.** A wheel and a defect sleeper farther apart than ``zone``
 (default :data:`DEFAULT_ZONE`, m) do not interact: their rows are dropped. The
-truncation error is the zone table of ``docs/defects.md``; the defect sleepers
-always interact with each other.
+truncation error is measured in ``docs/defects.md``; the defect sleepers always
+interact with each other.
 """
 
 from __future__ import annotations
