@@ -205,6 +205,25 @@ class DefectRows:
         return t_row, t_coef, np.concatenate([d_in, self._const, dyn[:count]])
 
     # -- states and outputs ---------------------------------------------------------------
+    def preload(self, stepper: Any, sums: Real, loads: Real) -> Real:
+        """Set the defect unknowns of a preloaded ``stepper`` to their static state.
+
+        ``sums``: the total weights of every pair at t = 0 (U x U); ``loads``: the
+        wheels' P0. Fills the unknowns' force histories, forces, receivers and the
+        laws' previous deflections; returns the forces of all U unknowns.
+        """
+        from .stepper import _F_P, _F_S, _F_W
+
+        n, n_lags = self.n_wheels, self.n_lags
+        extra = static_state(self.laws, sums, loads, n)
+        every = np.concatenate([np.asarray(loads, dtype=float), extra])
+        w_u = sums[n:] @ every
+        stepper._buf[n * 2 * n_lags :] = np.repeat(extra, 2 * n_lags)  # noqa: SLF001
+        state = stepper._fstate  # noqa: SLF001
+        state[n:, _F_P], state[n:, _F_W] = extra, w_u
+        state[n:, _F_S] = -w_u  # the laws' previous deflection (-(w + known))
+        return every
+
     def receivers(self, out: dict[str, Real]) -> dict[str, Real]:
         """Defect outputs from :meth:`VehicleStepper.advance`'s dict (downward, SI).
 

@@ -299,9 +299,8 @@ class VehicleStepper:
     def reset(self, initial: str | None = None, roughness: npt.ArrayLike = 0.0) -> None:
         """Return to t = 0 in the ``initial`` state (default: the constructor's).
 
-        ``roughness``: z_r under each wheel at t = 0 (one value or one per wheel), m;
-        a preloaded wheel sits on it. The history before t = 0 is at the speed of
-        the constructor.
+        ``roughness``: z_r under each wheel at t = 0 (one value or one per wheel), m; a
+        preloaded wheel sits on it. The history before t = 0 is at the constructor's speed.
         """
         initial = initial or self.initial
         if initial not in INITIAL_STATES:
@@ -324,17 +323,8 @@ class VehicleStepper:
             ext = self.start - self.step_length * np.arange(n_lags, -2, -1, dtype=float)
             ext[n_lags] = self.start
             sums = self._row_sums(ext[:-1], 0), self._row_sums(ext[1:], 1)
-            loads = p0
-            if u > n:  # the unknowns past the wheels (support defects): their static state
-                from .defect_rows import static_state
-
-                extra = static_state(self.laws, sums[0][0], p0, n)
-                loads = np.concatenate([p0, extra])
-                w_u = sums[0][0][n:] @ loads
-                self._buf[n * 2 * n_lags :] = np.repeat(extra, 2 * n_lags)
-                self._fstate[n:, _F_P], self._fstate[n:, _F_W] = extra, w_u
-                self._fstate[n:, _F_S] = -w_u  # the laws' previous deflection
-            now, nxt = sums[0][0, :n], sums[1][0, :n]
+            loads = self.rows.preload(self, sums[0][0], p0) if u > n else p0  # defects
+            now, nxt = sums[0][0, :n, : loads.size], sums[1][0, :n, : loads.size]
             for i in range(n):
                 w0 = float(now[i] @ loads)
                 self._fstate[i, _F_W] = w0
