@@ -257,3 +257,40 @@ def test_cli_hostile_defects(script, cache, tmp_path, spec, message) -> None:  #
     proc = _cli(script, cache, tmp_path, "simulate", *CHEAP, "--duration", "0.01", "-q",
                 "--support-defect", *spec)  # fmt: skip
     assert message in _one_error(proc)
+
+
+def test_any_speed_and_two_wheels(cache) -> None:  # noqa: ANN001
+    """Defects through the varying-speed rows and with two wheels, the same one stepper."""
+    from wheelrail_ros.model import speed_profile, speed_simulation
+
+    settings = gm.GreenMatrixSettings(speed=24.0, dt=2e-4, memory=0.02, fmax_hz=2000.0, nodes=8)
+    green = _green(cache, 24.0, 2e-4, 0.02, 2000.0)
+    dfs = [defects.Defect.voided(0.0)]
+    n = 500
+    _, const, _ = _run(green, dfs, n, -1.2, cache=cache)
+    inner = speed_simulation.speed_rows(TRACK, settings, (0.0,), (20.0, 24.0), cache_dir=cache,
+                                        precision="double")  # fmt: skip
+    rows = defect_rows.DefectRows(inner, TRACK, dfs, (2e-4, 2000.0, 2.0, 101, 8), cache_dir=cache)
+    s = VehicleStepper(rows, MODEL.wheel, MODEL.contact, start=-1.2, initial="preloaded",
+                       speed=24.0, laws=rows.laws)  # fmt: skip
+    lead = -1.2 + 24.0 * 2e-4 * (1 + np.arange(n))
+    out = s.advance(position=lead)
+    # constant speed through the varying-speed rows: the constant-speed run
+    assert np.abs(out["force"][:, 0] - const["force"][:, 0]).max() < 1e-9 * P0
+    # braking over the void at 10 m/s^2
+    profile = speed_profile.SpeedProfile.constant_acceleration(24.0, -10.0, 0.12)
+    run = speed_simulation.simulate_speed(rows, MODEL.wheel, MODEL.contact, profile, 0.12,
+                                          start=-1.2)  # fmt: skip
+    z = run.defects["sleeper_displacement"][:, 0]
+    static = P0 * defects.sleeper_receptance(TRACK, [0.0], 0.0, 0, dfs)[0].real
+    assert 0.9 * static < z.max() < 1.1 * static
+    assert run.wheels[0].track_sha256 == defects.defects_hash(TRACK, dfs)
+    # two wheels 2.5 m apart: both go down over the void
+    vehicle, _ = vg.cached_vehicle_green(TRACK, settings, (0.0, 2.5), cache_dir=cache)
+    rows2 = defect_rows.DefectRows.for_green(vehicle, TRACK, dfs, cache_dir=cache)
+    s2 = VehicleStepper(rows2, MODEL.wheel, MODEL.contact, start=1.2, initial="preloaded",
+                        laws=rows2.laws)  # fmt: skip
+    out2 = s2.advance(700)  # the leading wheel from 1.2 m to 4.56 m, the other over the void
+    regular = P0 * defects.receptance(TRACK, [0.0], 0.0, 0.0)[0].real
+    w_lead, w_trail = out2["rail_displacement"][:, 0], out2["rail_displacement"][:, 1]
+    assert w_trail.max() > 1.5 * regular and w_lead.max() < 1.2 * regular

@@ -57,6 +57,21 @@ def rows_for(args: argparse.Namespace, track: Any, vehicle: Any, data: Any = Non
         raise CLIError(f"--support-defect: {exc}") from None
 
 
+def wrap(args: argparse.Namespace, track: Any, inner: Any, settings: Any) -> Any:
+    """Wrap a (varying-speed) row provider in the defects' :class:`DefectRows`."""
+    from ..model import defect_rows, defects
+
+    found = checked(args, track)
+    s = settings
+    try:
+        return defect_rows.DefectRows(
+            inner, track, found, (s.dt, s.fmax_hz, s.df_hz, int(inner.n_lags), s.nodes),
+            zone=args.defect_zone,
+        )  # fmt: skip
+    except defects.DefectError as exc:
+        raise CLIError(f"--support-defect: {exc}") from None
+
+
 def load_green(args: argparse.Namespace, track: Any) -> tuple[Any, Any]:
     """``--green FILE`` with or without defects: (GreenMatrix, DefectData or None).
 

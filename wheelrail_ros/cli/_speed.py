@@ -122,6 +122,10 @@ def speed_document(
         rows = speed_simulation.speed_rows(
             model.track, settings, offsets, (lo, hi), speed_step=step, progress=progress
         )
+    if getattr(args, "support_defect", None):
+        from . import _defects
+
+        rows = _defects.wrap(args, model.track, rows, settings)
     with progress_bar(args.quiet, "simulate") as progress, partial_output(args.output):
         result = speed_simulation.simulate_speed(
             rows, model.wheel, model.contact, profile, args.duration, exc, own,
@@ -136,6 +140,10 @@ def speed_document(
         "rows_per_bay": rows.rows_per_bay,
         "speed_blocks_s": [float(m * rows.dt) for m in rows.lo[::4]],
     }
+    if result.defects is not None:
+        from . import _defects
+
+        speed_keys.update(_defects.document(result, args.window))
     s = result.wheels[0].green
     source = f"green table (speed range {lo:g} .. {hi:g} m/s)"
     if args.wheels is None:

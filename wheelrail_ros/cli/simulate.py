@@ -404,8 +404,6 @@ def simulate_document(args: argparse.Namespace, loaded_green: Any = None) -> dic
     exc, specs = _excitation(args.excitation)
     contact_law = "linear" if args.linear is not None else "hertz"
     if _speed.varying(args):
-        if args.support_defect:
-            raise CLIError("--support-defect with a varying speed is not supported yet")
         return _speed.speed_document(args, model, exc, specs, contact_law)
     if args.wheels is not None:
         return _vehicle.vehicle_document(args, model, exc, specs, contact_law)

@@ -105,15 +105,16 @@ def _dynamic_rows(
     xs: Real, n_lags: int, offsets: Real, spos: Real, src_sl: npt.NDArray[np.int64],
     src_kind: npt.NDArray[np.int64], rail1: Real, sl1: Real, nodes: Real, weights: Real,
     d: float, zone: float, dt: float, first_row: int, t_row: npt.NDArray[np.int64],
-    t_coef: Real, slot: int, d64: Real, lbuf: Real, cbuf: Real, row: Real,
+    t_coef: Real, slots: npt.NDArray[np.int64], d64: Real, lbuf: Real, cbuf: Real, row: Real,
 ) -> int:  # fmt: skip
     """Fill the wheel <-> source rows of a chunk into ``d64`` and their terms; return the count.
 
     ``xs`` as :meth:`~.defect_rows.DefectRows.terms` (the leading contact point, the
     ``n_lags`` positions before the chunk first); wheel i is ``offsets[i]`` behind.
-    Row r of ``d64`` gets stack number ``first_row + r`` in slot ``slot`` of
-    ``t_row``/``t_coef`` (pairs (i, N + s) and (N + s, i)). ``lbuf`` (N, len(xs), 2,
-    nodes) and ``cbuf`` (N, len(xs), 2) are scratch for the positions' bases.
+    Row r of ``d64`` gets stack number ``first_row + r`` in every slot of ``slots``
+    (they tile the lags) of ``t_row``/``t_coef``, pairs (i, N + s) and (N + s, i).
+    ``lbuf`` (N, len(xs), 2, nodes) and ``cbuf`` (N, len(xs), 2) are scratch for the
+    positions' bases.
     """
     n_wheels = offsets.size
     n_src = src_sl.size
@@ -141,8 +142,9 @@ def _dynamic_rows(
                     else:
                         _dot_rows(rail1, sl1, kind, q - 1, lbuf[i, now, v], row)
                     _weights_into(row, dt, d64[count])
-                    t_row[k, i, n_wheels + s, slot] = first_row + count
-                    t_coef[k, i, n_wheels + s, slot] = 1.0
+                    for slot in slots:
+                        t_row[k, i, n_wheels + s, slot] = first_row + count
+                        t_coef[k, i, n_wheels + s, slot] = 1.0
                     count += 1
                 near = False
                 for m in range(n_lags):  # source s <- wheel i: the wheel's past positions
@@ -167,7 +169,8 @@ def _dynamic_rows(
                     row[m] = g
                 if near:
                     _weights_into(row, dt, d64[count])
-                    t_row[k, n_wheels + s, i, slot] = first_row + count
-                    t_coef[k, n_wheels + s, i, slot] = 1.0
+                    for slot in slots:
+                        t_row[k, n_wheels + s, i, slot] = first_row + count
+                        t_coef[k, n_wheels + s, i, slot] = 1.0
                     count += 1
     return count

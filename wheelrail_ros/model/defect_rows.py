@@ -64,8 +64,10 @@ class DefectRows:
     Parameters
     ----------
     inner : row provider
-        The wheels' rows (duck-typed, :mod:`~.green_rows`); it must have a term slot
-        over every lag (``lo = 0, hi = n_lags``).
+        The wheels' rows (duck-typed, :mod:`~.green_rows`): :class:`~.green_rows.
+        PeriodicRows` or a varying-speed :class:`~.speed_rows.SpeedRows`. Its term slots
+        must cover every lag once (one full-range slot, or lag blocks); a defect row
+        takes one term per slot.
     track : Track
         The periodic track of the inner provider's matrices.
     defects : sequence of Defect
@@ -102,9 +104,7 @@ class DefectRows:
         dt, _, _, n_lags, nodes = settings
         if int(inner.n_lags) != int(n_lags) or not math.isclose(inner.dt, dt, rel_tol=1e-12):
             raise ValueError("the defect rows were made for another dt or memory than the rows")
-        full = np.flatnonzero((np.asarray(inner.lo) == 0) & (np.asarray(inner.hi) == n_lags))
-        if full.size == 0:
-            raise ValueError("the inner row provider has no term slot over every lag")
+        self.slots = _full_range_slots(np.asarray(inner.lo), np.asarray(inner.hi), int(n_lags))
         self.inner = inner
         self.track = track
         self.defects = check_time_domain(track, defects)
@@ -113,7 +113,6 @@ class DefectRows:
         self.sources = source_laws(track, self.defects)
         self.laws = self.sources.laws
         self.zone = float(zone)
-        self.slot = int(full[0])
         d = track.sleeper.spacing
         self.sleepers = np.array([sleeper_number(x, d) for x in self.defects], dtype=np.int64)
         self.sleeper_positions = self.sleepers * d
@@ -185,8 +184,9 @@ class DefectRows:
         base = self.w64.shape[0] + d_in.shape[0]
         if ns:
             const = base + np.arange(ns * ns).reshape(ns, ns)
-            t_row[:, n:, n:, self.slot] = const[None]
-            t_coef[:, n:, n:, self.slot] = 1.0
+            for slot in self.slots:
+                t_row[:, n:, n:, slot] = const[None]
+                t_coef[:, n:, n:, slot] = 1.0
         dyn = np.empty((2 * k * n * ns, nt))
         xs = np.ascontiguousarray(xs, dtype=float)
         nn = self.nodes.size
@@ -194,7 +194,7 @@ class DefectRows:
             xs, nt, np.asarray(self.offsets, dtype=float), self.sleeper_positions.astype(float),
             self.sources.sleeper, self.sources.kind, self.rail_table, self.sleeper_table,
             self.nodes, self.node_weights, float(self.track.sleeper.spacing), self.zone,
-            self.dt, base + ns * ns, t_row, t_coef, self.slot, dyn,
+            self.dt, base + ns * ns, t_row, t_coef, self.slots, dyn,
             np.empty((n, xs.size, 2, nn)), np.empty((n, xs.size, 2)), np.empty(nt),
         )  # fmt: skip
         if not np.all(np.isfinite(dyn[:count])):
@@ -203,6 +203,12 @@ class DefectRows:
                 "sleeper beyond the defect tables' reach; this is a bug, please report it"
             )
         return t_row, t_coef, np.concatenate([d_in, self._const, dyn[:count]])
+
+    def __getattr__(self, name: str) -> Any:
+        # Anything else a caller asks of a provider (its table, speed grid...) is the inner's.
+        if name == "inner":
+            raise AttributeError(name)
+        return getattr(self.inner, name)
 
     # -- states and outputs ---------------------------------------------------------------
     def preload(self, stepper: Any, sums: Real, loads: Real) -> Real:
@@ -241,6 +247,28 @@ class DefectRows:
             "sleeper_displacement": np.where(ballast[None], recv, np.nan),
             "pad_compression": np.where(ballast[None], np.nan, recv),
         }
+
+
+def _full_range_slots(lo: npt.NDArray[np.int64], hi: npt.NDArray[np.int64], n_lags: int
+                      ) -> npt.NDArray[np.int64]:  # fmt: skip
+    """Term slots that cover every lag once: a full-range slot, or one slot per lag block.
+
+    (A provider may have several slots per block, e.g. interpolation terms; the kernel
+    skips empty slots, so one per block carries a full row.)
+    """
+    full = np.flatnonzero((lo == 0) & (hi == n_lags))
+    if full.size:
+        return full[:1].astype(np.int64)
+    first: dict[tuple[int, int], int] = {}
+    for slot, key in enumerate(zip(lo.tolist(), hi.tolist(), strict=True)):
+        first.setdefault(key, slot)
+    ranges = sorted(first)
+    tiles = ranges and ranges[0][0] == 0 and ranges[-1][1] == n_lags and all(
+        a[1] == b[0] for a, b in zip(ranges[:-1], ranges[1:], strict=True)
+    )  # fmt: skip
+    if not tiles:
+        raise ValueError("the inner row provider's term slots do not cover every lag once")
+    return np.array([first[r] for r in ranges], dtype=np.int64)
 
 
 def static_state(laws: Sequence[Any], sums: Real, loads: Real, n_wheels: int) -> Real:

@@ -133,7 +133,7 @@ def simulate_speed(
         raise ValueError(f"the contact reaches x = {far:.6g} m, beyond +-{MAX_POSITION_M:g} m")
     stepper = VehicleStepper(
         rows, wheels, contacts, coupling=coupling, contact_law=contact_law, start=start,
-        initial=initial, speed=v0,
+        initial=initial, speed=v0, laws=getattr(rows, "laws", ()),  # support defects' laws
     )  # fmt: skip
     stepper.trajectory(n_steps, position=lead)  # the speed range, before any work
     if isinstance(excitation, Excitation) or excitation is None:
@@ -242,9 +242,12 @@ def _results(
                     float(stepper.linear_stiffness[i]) if contact_law == "linear" else None
                 ),
                 excitation=describe(per_wheel[i]),
-                track_sha256=parameter_hash(table.track),
+                track_sha256=getattr(rows, "hash", None) or parameter_hash(table.track),
                 green=settings,
                 speed_history_m_s=np.ascontiguousarray(out["speed"]),
             )  # fmt: skip
         )
-    return VehicleResult(offsets, tuple(results))
+    extra = None  # support defects (a DefectRows around the speed rows)
+    if hasattr(rows, "receivers"):
+        extra = {**rows.summary(), **rows.receivers(out), "rows": rows}
+    return VehicleResult(offsets, tuple(results), extra)
