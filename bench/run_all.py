@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import os
 import resource
 import shutil
@@ -129,28 +130,8 @@ def _bogie_rows(track, s) -> None:  # noqa: ANN001
              f"{_miss(rt, 8.0, 'ge')}; 4 weight rows per step")  # fmt: skip
 
 
-def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--no-legacy", action="store_true", help="skip the previous path")
-    parser.add_argument("--report", action="store_true", help="also time `wheelrail report`")
-    args = parser.parse_args()
-    load0 = os.getloadavg()
-    print(f"load average at start: {load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f} "
-          f"(2 cores); os.cpu_count() = {os.cpu_count()}")  # fmt: skip
-    print("OPENBLAS_CORETYPE / OPENBLAS_L2_SIZE in this process: "
-          f"{os.environ.get('OPENBLAS_CORETYPE')!r} / {os.environ.get('OPENBLAS_L2_SIZE')!r} "
-          "(unset in the child processes)")  # fmt: skip
-    model = parameters.preset("uic60")
-    track = model.track
-    s = gm.GreenMatrixSettings()
-    bin_dir = Path(sys.executable).parent
-    wheelrail = str(bin_dir / "wheelrail")
-
-    # Warm the numba caches of the kernels (compiled once per install) outside the timing.
-    tiny = gt.compute_green_table(track, 1e-4, 0.002, 1000.0, 4.0, 6, 0.6)
-    tiny.rail_matrix([0.0], 0.0, 24.0)
-    tiny.sleeper_matrix([0.0], 0.0, 24.0)
-
+def _own_matrix_rows(args, track, s, wheelrail: str, cache: Path) -> None:  # noqa: ANN001
+    """The Green-matrix figures measured here (when bench_green_matrix.py has no --json)."""
     print("\n== default Green matrix, cold ==")
     stages: dict[str, float] = {}
     last = [time.perf_counter(), "start"]
@@ -181,24 +162,95 @@ def main() -> int:
         del old
 
     print("\n== a new speed or dt on a track already computed ==")
+    gm.cached_green_matrix(track, s, cache)  # the table and the default matrix
+    new_speed = gm.GreenMatrixSettings(speed=30.0, dt=25e-6)  # d/(V dt) = 800
+    wall, cpu, _ = _timed(lambda: gm.cached_green_matrix(track, new_speed, cache))
+    _row("new speed 30 m/s (table cached)", "<= 1 s", f"{wall:.2f} s wall, {cpu:.2f} s CPU",
+         "assembly + saving the 800 x 4001 matrix")  # fmt: skip
+    new_dt = gm.GreenMatrixSettings(speed=24.0, dt=20e-6)  # 1250 x 5001
+    wall, cpu, _ = _timed(lambda: gm.cached_green_matrix(track, new_dt, cache))
+    _row("new dt 20 us (receptances cached)", "<= 1 s", f"{wall:.2f} s wall, {cpu:.2f} s CPU",
+         "time transform (FFT) + assembly of 1250 x 5001 + saving")  # fmt: skip
+
+    print("\n== peak RSS of a precompute ==")
+    env = _child_env(cache / "fresh")
+    out = cache / "p.npz"
+    wall, cpu, rss = _child([wheelrail, "precompute", "-q", "-o", str(out)], env)
+    _row("wheelrail precompute (default, cold)", "<= 0.5 GB",
+         f"{rss / 1024:.2f} GB peak RSS, {wall:.2f} s wall", "child process")  # fmt: skip
+
+
+def _report_details(out: Path) -> tuple[str, str]:
+    """The report's own wall time per stage, and its values against the committed report."""
+    text = (out / "validation.md").read_text()
+    table = text.split("## Wall time", 1)[-1].split("\n## ", 1)[0]
+    cells = [ln.strip("| ").split(" | ") for ln in table.splitlines() if ln.startswith("| ")]
+    stages = ", ".join(f"{k} {v}" for k, v in cells[1:] if v.replace(".", "").isdigit())
+    committed = Path(__file__).parents[1] / "docs" / "validation" / "validation.json"
+    if not committed.is_file():
+        return stages, "no committed report to compare with"
+    new, old = (json.loads(p.read_text()) for p in (out / "validation.json", committed))
+    new, old = new.get("quantities", new), old.get("quantities", old)
+    worst = 0.0
+    for key, entry in old.items():
+        if isinstance(entry, dict) and isinstance(entry.get("ours"), float) and key in new:
+            a, b = new[key]["ours"], entry["ours"]
+            worst = max(worst, abs(a - b) / max(abs(b), 1e-300))
+    return stages, f"{len(old)} values, largest relative change from the committed {worst:.1e}"
+
+
+def _bench_green_rows(args) -> bool:  # noqa: ANN001
+    """The Green-matrix figures from h-matrix's bench/bench_green_matrix.py --json, if it has it."""
+    script = Path(__file__).parent / "bench_green_matrix.py"
+    usage = subprocess.run([sys.executable, str(script), "--help"], capture_output=True, text=True)
+    if "--json" not in usage.stdout:
+        return False
+    print("\n== Green matrix figures (bench/bench_green_matrix.py) ==", flush=True)
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "green.json"
+        cmd = [sys.executable, str(script), "--json", str(out)]
+        if args.baseline:
+            cmd += ["--baseline", args.baseline]
+        subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+        data = json.loads(out.read_text())
+    for r in data["rows"]:
+        unit = f" {r['unit']}" if r.get("unit") else ""
+        base = "" if r.get("baseline") is None else f" (baseline {r['baseline']:.3g}{unit})"
+        met = "target met" if r.get("met") else "target missed"
+        _row(r["figure"], r.get("target", ""), f"{r['measured']:.3g}{unit}{base}",
+             f"{met}; {r.get('note', '')}".rstrip("; "))  # fmt: skip
+    return True
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--no-legacy", action="store_true", help="skip the previous path")
+    parser.add_argument("--report", action="store_true", help="also time `wheelrail report`")
+    parser.add_argument("--baseline", default=None, metavar="DIR",
+                        help="a source checkout for bench_green_matrix.py to compare with")
+    args = parser.parse_args()
+    load0 = os.getloadavg()
+    print(f"load average at start: {load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f} "
+          f"(2 cores); os.cpu_count() = {os.cpu_count()}")  # fmt: skip
+    print("OPENBLAS_CORETYPE / OPENBLAS_L2_SIZE in this process: "
+          f"{os.environ.get('OPENBLAS_CORETYPE')!r} / {os.environ.get('OPENBLAS_L2_SIZE')!r} "
+          "(unset in the child processes)")  # fmt: skip
+    model = parameters.preset("uic60")
+    track = model.track
+    s = gm.GreenMatrixSettings()
+    bin_dir = Path(sys.executable).parent
+    wheelrail = str(bin_dir / "wheelrail")
+
+    # Warm the numba caches of the kernels (compiled once per install) outside the timing.
+    tiny = gt.compute_green_table(track, 1e-4, 0.002, 1000.0, 4.0, 6, 0.6)
+    tiny.rail_matrix([0.0], 0.0, 24.0)
+    tiny.sleeper_matrix([0.0], 0.0, 24.0)
+
     with tempfile.TemporaryDirectory() as tmp:
         cache = Path(tmp)
-        gm.cached_green_matrix(track, s, cache)  # the table and the default matrix
-        new_speed = gm.GreenMatrixSettings(speed=30.0, dt=25e-6)  # d/(V dt) = 800
-        wall, cpu, _ = _timed(lambda: gm.cached_green_matrix(track, new_speed, cache))
-        _row("new speed 30 m/s (table cached)", "<= 1 s", f"{wall:.2f} s wall, {cpu:.2f} s CPU",
-             "assembly + saving the 800 x 4001 matrix")  # fmt: skip
-        new_dt = gm.GreenMatrixSettings(speed=24.0, dt=20e-6)  # 1250 x 5001
-        wall, cpu, _ = _timed(lambda: gm.cached_green_matrix(track, new_dt, cache))
-        _row("new dt 20 us (receptances cached)", "<= 1 s", f"{wall:.2f} s wall, {cpu:.2f} s CPU",
-             "time transform (FFT) + assembly of 1250 x 5001 + saving")  # fmt: skip
-
-        print("\n== peak RSS of a precompute ==")
-        env = _child_env(cache / "fresh")
-        out = cache / "p.npz"
-        wall, cpu, rss = _child([wheelrail, "precompute", "-q", "-o", str(out)], env)
-        _row("wheelrail precompute (default, cold)", "<= 0.5 GB",
-             f"{rss / 1024:.2f} GB peak RSS, {wall:.2f} s wall", "child process")  # fmt: skip
+        if not _bench_green_rows(args):
+            _own_matrix_rows(args, track, s, wheelrail, cache)
+        gm.cached_green_matrix(track, s, cache)  # for the runs below
 
         print("\n== warm simulate, whole process ==")
         env = _child_env(cache)
@@ -264,8 +316,12 @@ def main() -> int:
         with tempfile.TemporaryDirectory() as tmp:
             env = _child_env(Path(tmp) / "cache")
             wall, cpu, rss = _child([wheelrail, "report", "--quiet", "--output", tmp], env)
+            stages, same = _report_details(Path(tmp))
+            ok = wall <= 40.0 and rss <= 1.5 * 1024
             _row("wheelrail report (cold cache)", "<= 40 s, 1.5 GB",
-                 f"{wall:.1f} s wall, {cpu:.1f} s CPU, {rss / 1024:.2f} GB peak RSS")  # fmt: skip
+                 f"{wall:.1f} s wall, {cpu:.1f} s CPU, {rss / 1024:.2f} GB peak RSS",
+                 f"{'target met' if ok else _miss(wall, 40.0, 'le') + ' (time)'}; wall s per "
+                 f"stage: {stages}; {same}")  # fmt: skip
             shutil.rmtree(tmp, ignore_errors=True)
 
     load1 = os.getloadavg()
