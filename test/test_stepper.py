@@ -407,6 +407,7 @@ def test_shaped16_representation(cheap):
         fused = hist.shaped16_from_green(g, CHEAP.dt)
         for name in ("head", "body", "scale", "last", "split"):
             assert np.array_equal(getattr(fused, name), getattr(rows, name)), name
+        assert np.array_equal(hist.exact_from_green(g, CHEAP.dt).head, w)
     assert head == 32 and rows.body.dtype == np.int16
     wh = rows.weights()
     assert np.array_equal(wh[:, :head], w[:, :head])  # the head is exact
@@ -499,6 +500,9 @@ def test_kernel_compiled_ahead_equals_jit_and_needs_no_numba(cheap, model, tmp_p
     scale, first, body = np.empty_like(ahead.scale), np.empty_like(ahead.head), body * 0
     module.shape_green(np.array(cheap.rail), CHEAP.dt, 32, scale, first, body, last)
     assert np.array_equal(body, ahead.body) and np.array_equal(scale, ahead.scale)
+    exact = np.empty_like(w)
+    module.conv_weights(np.array(cheap.rail), CHEAP.dt, exact)
+    assert np.array_equal(exact, w)
     # A run through the installed package with the module built imports no numba.
     matrix = tmp_path / "cheap.npz"
     cheap.save(matrix)

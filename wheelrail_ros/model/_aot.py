@@ -44,6 +44,7 @@ ADVANCE_SIGNATURE = (
     "float64[::1], float64[::1], float64[::1], float64[:, ::1])"
 )
 SHAPE_ROWS_SIGNATURE = "void(float64[:, ::1], int64, float64[::1], int16[:, ::1], float64[:, ::1])"
+WEIGHTS_SIGNATURE = "void(float64[:, ::1], float64, float64[:, ::1])"
 SHAPE_GREEN_SIGNATURE = (
     "void(float64[:, ::1], float64, int64, float64[::1], float64[:, ::1], int16[:, ::1], "
     "float64[:, ::1])"
@@ -151,8 +152,10 @@ def build(directory: str | Path | None = None, *, force: bool = False) -> tuple[
 
             from . import _history
 
-            shape_green = _weights.make_shape_green(_history._shape_rows)
+            shape_green = _weights.make_shape_green(_history._shape_rows, _history._weight_row)
+            weights = _weights.make_weights(_history._weight_row)
             cc.export("shape_green", SHAPE_GREEN_SIGNATURE)(shape_green)
+            cc.export("conv_weights", WEIGHTS_SIGNATURE)(weights)
             # The same for a read-only (memory-mapped) Green matrix.
             read_only = types.Array(types.float64, 2, "C", readonly=True)
             sig = types.void(
@@ -160,6 +163,8 @@ def build(directory: str | Path | None = None, *, force: bool = False) -> tuple[
                 types.int16[:, ::1], types.float64[:, ::1],
             )  # fmt: skip
             cc.export("shape_green_ro", sig)(shape_green)
+            sig = types.void(read_only, types.float64, types.float64[:, ::1])
+            cc.export("conv_weights_ro", sig)(weights)
             try:
                 with contextlib.redirect_stdout(sys.stderr):
                     cc.compile()

@@ -34,14 +34,17 @@ from ._weights import (  # noqa: F401 - re-exported: the rows these sums take
     SHAPED16_HEAD_S,
     SHAPED16_RANGE,
     WeightRows,
+    exact_from_green,
     exact_rows,
     make_shape_green,
+    make_weights,
     mixed_rows,
     shape_rows,
     shaped16_from_green,
     shaped16_head,
     shaped16_rows,
     stack_rows,
+    weight_row,
     weight_rows,
 )
 
@@ -67,7 +70,9 @@ except ImportError:  # pragma: no cover - exercised only without numba
 Real = npt.NDArray[np.float64]
 
 _shape_rows = _jit(shape_rows)
-_shape_green = _jit(make_shape_green(_shape_rows))
+_weight_row = _jit(weight_row)
+_conv_weights = _jit(make_weights(_weight_row))
+_shape_green = _jit(make_shape_green(_shape_rows, _weight_row))
 
 
 # -- the sums ----------------------------------------------------------------------------

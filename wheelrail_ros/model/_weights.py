@@ -180,14 +180,49 @@ def shape_rows(
         last[r, 1] = weights[r, n_lags - 1] - e1[r]
 
 
-def make_shape_green(shape_rows_compiled):  # noqa: ANN001, ANN201
+def weight_row(g: Real, dt: float, w: Real) -> None:
+    """One row of :func:`~.stepper.convolution_weights` into ``w``, the same operations.
+
+    Compiled (numba or ahead of time), it fills a row without temporaries; bit for
+    bit the numpy form (``test/test_stepper.py``).
+    """
+    n = g.size
+    w[0] = dt * ((2.0 * g[0] + g[1]) / 6.0)
+    for m in range(1, n - 1):
+        w[m] = dt * ((g[m - 1] + 4.0 * g[m] + g[m + 1]) / 6.0)
+    w[n - 1] = dt * ((2.0 * g[n - 1] + g[n - 2]) / 6.0)
+
+
+def make_weights(weight_row_compiled):  # noqa: ANN001, ANN201
+    """:func:`~.stepper.convolution_weights` as a loop of compiled :func:`weight_row` calls."""
+
+    def weights(green, dt, w):  # noqa: ANN001, ANN202
+        for r in range(green.shape[0]):
+            weight_row_compiled(green[r], dt, w[r])
+
+    return weights
+
+
+def exact_from_green(green: Real, dt: float) -> WeightRows:
+    """``exact_rows(convolution_weights(green, dt))`` in one compiled pass (no temporaries)."""
+    g = np.asarray(green)
+    if g.ndim != 2 or g.shape[1] < 2 or g.dtype != np.float64 or not g.flags.c_contiguous:
+        from .stepper import convolution_weights
+
+        return exact_rows(convolution_weights(g, dt))
+    w = np.empty(g.shape)
+    _compiled("conv_weights" if g.flags.writeable else "conv_weights_ro")(g, float(dt), w)
+    return exact_rows(w)
+
+
+def make_shape_green(shape_rows_compiled, weight_row_compiled):  # noqa: ANN001, ANN201
     """:func:`shape_rows` fused with :func:`~.stepper.convolution_weights`, for a compiler.
 
     ``shape_green(green, dt, head, scale, first, body, last)`` fills a ``"shaped16"``
     representation straight from the Green matrix rows, a block of rows at a time
     (no full-size temporaries); bit for bit what ``shaped16_rows(convolution_weights
-    (green, dt), head)`` gives. ``shape_rows_compiled`` is the compiled
-    :func:`shape_rows` it calls per block.
+    (green, dt), head)`` gives. ``shape_rows_compiled`` and ``weight_row_compiled``
+    are the compiled :func:`shape_rows` and :func:`weight_row` it calls.
     """
 
     def shape_green(green, dt, head, scale, first, body, last):  # noqa: ANN001, ANN202
@@ -197,11 +232,7 @@ def make_shape_green(shape_rows_compiled):  # noqa: ANN001, ANN201
         for r0 in range(0, n_rows, block):
             nb = min(block, n_rows - r0)
             for i in range(nb):
-                g = green[r0 + i]
-                w[i, 0] = dt * ((2.0 * g[0] + g[1]) / 6.0)
-                for m in range(1, n_lags - 1):
-                    w[i, m] = dt * ((g[m - 1] + 4.0 * g[m] + g[m + 1]) / 6.0)
-                w[i, n_lags - 1] = dt * ((2.0 * g[n_lags - 1] + g[n_lags - 2]) / 6.0)
+                weight_row_compiled(green[r0 + i], dt, w[i])
                 peak = 0.0
                 for m in range(head, n_lags - 2):
                     peak = max(peak, abs(w[i, m]))

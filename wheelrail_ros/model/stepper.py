@@ -53,7 +53,13 @@ from ._layout import (  # noqa: F401 - layouts re-used by the N-wheel stepper
     _P_SLEEPER,
     MAX_ITERATIONS,
 )
-from ._weights import REPRESENTATIONS, WeightRows, shaped16_from_green, weight_rows
+from ._weights import (
+    REPRESENTATIONS,
+    WeightRows,
+    exact_from_green,
+    shaped16_from_green,
+    weight_rows,
+)
 from .excitation import Excitation
 from .green_matrix import GreenMatrix
 from .parameters import Contact, Wheel
@@ -125,6 +131,15 @@ def convolution_weights(green: Real, dt: float) -> Real:
     w[:, 1:-1] = (green[:, :-2] + 4.0 * green[:, 1:-1] + green[:, 2:]) / 6.0
     w[:, -1] = (2.0 * green[:, -1] + green[:, -2]) / 6.0
     return dt * w
+
+
+def _rows(green: Real, weights: str, dt: float, split: int) -> WeightRows:
+    """Return the weight rows of a Green matrix in ``weights``, compiled straight from it."""
+    if weights == "shaped16":
+        return shaped16_from_green(green, dt)
+    if weights == "exact":
+        return exact_from_green(green, dt)
+    return weight_rows(convolution_weights(green, dt), weights, dt, split)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -250,19 +265,11 @@ class Stepper:
             raise ValueError('weights="mixed" needs tail_float32_after (s)')
         self.weights = weights
         self.tail_float32_after = tail_float32_after
-        self.rail_rows: WeightRows = (
-            shaped16_from_green(green.rail, s.dt)
-            if weights == "shaped16"
-            else weight_rows(convolution_weights(green.rail, s.dt), weights, s.dt, split)
-        )
+        self.rail_rows: WeightRows = _rows(green.rail, weights, s.dt, split)
         self._row_sums = self.rail_rows.row_sums()
         # Without the sleeper output its weights are never read: skip the 32 MB.
         self.sleeper_rows: WeightRows = (
-            (
-                shaped16_from_green(green.sleeper, s.dt)
-                if weights == "shaped16"
-                else weight_rows(convolution_weights(green.sleeper, s.dt), weights, s.dt, split)
-            )
+            _rows(green.sleeper, weights, s.dt, split)
             if self.sleeper
             else weight_rows(np.zeros((1, green.sleeper.shape[1])), "exact", s.dt)
         )
