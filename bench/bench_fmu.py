@@ -86,7 +86,8 @@ def bench_python(green, t_end: float, h: float, repeat: int) -> tuple[float, flo
     best_cosim = best_batch = np.inf
     forces = np.empty(n)
     for _ in range(repeat + 1):  # the first run compiles (numba cache)
-        s = Stepper(green, Wheel(550.0, 100e3), Contact(11.86e10, None), initial="preloaded")
+        s = Stepper(green, Wheel(550.0, 100e3), Contact(11.86e10, None), initial="preloaded",
+                    weights="exact")
         start = time.perf_counter()
         for k in range(n):
             zr = 20e-6 * np.sin(2 * np.pi * 200.0 * k * h)
@@ -117,11 +118,14 @@ def main() -> None:
           f"{args.duration:g} s simulated = {n_sub} sub-steps, doStep {args.step:g} s")  # fmt: skip
     with tempfile.TemporaryDirectory() as tmp:
         start = time.perf_counter()
-        fmu = build_fmu(green, Path(tmp) / "WheelRailTrack.fmu")
+        fmu = build_fmu(green, Path(tmp) / "WheelRailTrack.fmu", precision="float64")
         print(f"build_fmu: {time.perf_counter() - start:.1f} s, {fmu.stat().st_size / 1e6:.1f} MB")
+        fmu = build_fmu(green, Path(tmp) / "exact.fmu", precision="float64")
         t_fmu, f_fmu = bench_fmu(fmu, args.duration, args.step, args.repeat)
         mixed = build_fmu(green, Path(tmp) / "mixed.fmu", precision="mixed")
         t_mixed, f_mixed = bench_fmu(mixed, args.duration, args.step, args.repeat)
+        shaped = build_fmu(green, Path(tmp) / "shaped16.fmu", precision="shaped16")
+        t_shaped, f_shaped = bench_fmu(shaped, args.duration, args.step, args.repeat)
     t_cosim, t_batch, f_py = bench_python(green, args.duration, args.step, args.repeat)
     rel = np.max(np.abs(f_fmu - f_py)) / np.max(np.abs(f_py))
     bandwidth = n_sub * n_t * 8 / t_fmu["raw"] / 1e9
@@ -129,6 +133,8 @@ def main() -> None:
                      ("FMU via raw ctypes, doStep 1 ms", t_fmu["raw"]),
                      ("mixed-precision FMU via fmpy", t_mixed["fmpy"]),
                      ("mixed-precision FMU via raw ctypes", t_mixed["raw"]),
+                     ("shaped16 FMU via fmpy", t_shaped["fmpy"]),
+                     ("shaped16 FMU via raw ctypes", t_shaped["raw"]),
                      ("Python stepper, advance per 1 ms", t_cosim),
                      ("Python stepper, one advance call", t_batch)):  # fmt: skip
         print(f"{label:36s} {t:7.3f} s  {n_sub / t:10.0f} steps/s  "
@@ -136,6 +142,8 @@ def main() -> None:
     print(f"FMU matrix stream {bandwidth:.1f} GB/s; FMU vs Python force: max rel. diff {rel:.2e}")
     mixed_rel = np.max(np.abs(f_mixed - f_py)) / np.max(np.abs(f_py))
     print(f"mixed-precision FMU vs exact Python force: max rel. diff {mixed_rel:.2e}")
+    shaped_rel = np.max(np.abs(f_shaped - f_py)) / np.max(np.abs(f_py))
+    print(f"shaped16 FMU vs exact Python force: max rel. diff {shaped_rel:.2e}")
 
 
 if __name__ == "__main__":

@@ -12,6 +12,7 @@ Examples
     wheelrail fmu --coupling displacement --initial rest --contact linear -o t.fmu
     wheelrail fmu --vehicle -o QuarterVehicle.fmu           # the quarter vehicle FMU
     wheelrail fmu --wheels 0,2.5 -o Bogie.fmu               # one track FMU for a bogie
+    wheelrail fmu --speed-range 20,30 --speed 30 -o brake.fmu  # a speed input, 20-30 m/s
 """
 
 from __future__ import annotations
@@ -53,6 +54,18 @@ def _wheel_offsets(text: str) -> tuple[float, ...]:
     return wheel_offsets(text)
 
 
+def _speed_range(text: str) -> tuple[float, float]:
+    try:
+        lo, hi = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected VMIN,VMAX in m/s (e.g. 20,30), got {text!r}"
+        ) from None
+    if not (0.0 < lo <= hi < float("inf")):
+        raise argparse.ArgumentTypeError(f"need 0 < VMIN <= VMAX (finite, m/s), got {text!r}")
+    return lo, hi
+
+
 def _configure(p: argparse.ArgumentParser) -> None:
     source = p.add_mutually_exclusive_group()
     source.add_argument(
@@ -63,8 +76,20 @@ def _configure(p: argparse.ArgumentParser) -> None:
         type=finite_float,
         default=None,
         metavar="V",
-        help="wheel speed, m/s, for the cached default matrix (default 24)",
+        help="wheel speed, m/s, for the cached default matrix (default 24); with "
+        "--speed-range the start value of the speed input (default the range's lowest)",
     )
+    p.add_argument(
+        "--speed-range", type=_speed_range, default=None, metavar="VMIN,VMAX",
+        help="a varying-speed FMU: a speed input (m/s) over this range, the matrices at "
+        "speeds --speed-step apart built from the cached Green-function table (as simulate "
+        "--acceleration); a speed outside the range is refused (a warning) and counted in "
+        "the output speed_rejections",
+    )  # fmt: skip
+    p.add_argument(
+        "--speed-step", type=positive_float, default=None, metavar="DV",
+        help="with --speed-range: spacing of the speed grid, m/s (default 2, as simulate)",
+    )  # fmt: skip
     p.add_argument(
         "--dt",
         type=finite_float,
@@ -100,11 +125,12 @@ def _configure(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--precision",
         choices=("float64", "mixed", "shaped16"),
-        default="float64",
+        default=None,
         help="how the weight rows are held, as the Python stepper's weights=: float64 (exact, "
         "the default), mixed (lags from 10 ms on in float32, Stepper(tail_float32_after=0.01); "
         "with --wheels VehicleStepper(precision='mixed')) or shaped16 (int16 with error "
-        "feedback beyond 3.2 ms, Stepper(weights='shaped16'); one wheel)",
+        "feedback beyond 3.2 ms, Stepper(weights='shaped16'); one wheel). With --speed-range "
+        "the default is mixed, as the varying-speed stepper's",
     )
     p.add_argument(
         "--coupling", choices=("wheel", "displacement"), default=None,
@@ -203,6 +229,10 @@ def _run_fmu(args: argparse.Namespace) -> int:
     model = parameters.load(spec)
     output = _output_path(args.output, "WheelRailTrack.fmu")
     start = time.perf_counter()
+    if args.speed_range is not None:
+        return _run_speed(args, model, output, start)
+    if args.speed_step is not None:
+        raise CLIError("--speed-step needs --speed-range")
     if args.green is not None:
         if args.memory is not None:
             raise CLIError("--memory sets the cached matrix; a --green file has its own")
@@ -248,6 +278,56 @@ def _run_fmu(args: argparse.Namespace) -> int:
         f"{file_size_mb(out):.1f} MB, matrix {n_g} x {n_t}{layout}, V = {s.speed:g} m/s, "
         f"dt = {s.dt:g} s, {args.coupling or 'wheel'} coupling, {args.initial} start, "
         f"{args.contact} contact, {time.perf_counter() - start:.1f} s"
+    )
+    sys.stdout.flush()
+    return 0
+
+
+def _run_speed(args: argparse.Namespace, model: Any, output: Path, start: float) -> int:
+    """``--speed-range``: a varying-speed FMU on SpeedRows (model/speed_rows.py)."""
+    from ..fmi import build as fmu_build
+    from ..model import speed_rows as sr
+    from ..model import speed_simulation
+    from ._guards import check_memory
+    from ._speed import _settings
+
+    if args.green is not None:
+        raise CLIError("--green holds one speed; with --speed-range the matrices come from the "
+                       "track's Green-function table (drop --green)")  # fmt: skip
+    if args.precision == "shaped16":
+        raise CLIError("--precision shaped16 is for one speed; use float64 or mixed")
+    lo, hi = args.speed_range
+    v0 = lo if args.speed is None else args.speed
+    if not lo <= v0 <= hi:
+        raise CLIError(f"--speed {v0:g} is outside --speed-range {lo:g},{hi:g}")
+    ns = argparse.Namespace(dt=args.dt, memory=args.memory, fmax=None, df=None, nodes=None)
+    settings = _settings(ns, hi, model.track.sleeper.spacing)
+    offsets = args.wheels or (0.0,)
+    step = args.speed_step if args.speed_step is not None else speed_simulation.DEFAULT_SPEED_STEP
+    speeds = sr.speed_grid(lo, hi, step)
+    n_lags = round(settings.memory / settings.dt) + 1
+    estimate = 8.0 * speeds.size * (2 * len(offsets) - 1) * sr.DEFAULT_ROWS_PER_BAY * n_lags
+    what = f"{speeds.size} speeds x {2 * len(offsets) - 1} offsets of Green matrices"
+    check_memory(f"--speed-step {step:g}", estimate, what)
+    precision = "double" if args.precision == "float64" else "mixed"
+    with progress_bar(args.quiet, "green table") as progress:
+        rows = speed_simulation.speed_rows(model.track, settings, offsets, (lo, hi),
+                                           speed_step=step, precision=precision,
+                                           progress=progress)  # fmt: skip
+    out = fmu_build.build_fmu(
+        rows, output, wheel=model.wheel, contact=model.contact, profile=args.profile,
+        fmi_version=args.fmi_version, coupling=args.coupling or "wheel", initial=args.initial,
+        contact_law=args.contact, initial_speed=v0,
+    )  # fmt: skip
+    layout = f", {len(offsets)} wheels at {','.join(f'{a:g}' for a in offsets)} m" * (
+        len(offsets) > 1
+    )
+    print(
+        f"FMU (FMI {args.fmi_version}.0 co-simulation) written: {out}, "
+        f"{file_size_mb(out):.1f} MB, speed input {lo:g} to {hi:g} m/s ({speeds.size} speeds, "
+        f"start {v0:g} m/s){layout}, {precision} weights, dt = {settings.dt:g} s, "
+        f"{args.coupling or 'wheel'} coupling, {args.initial} start, {args.contact} contact, "
+        f"{time.perf_counter() - start:.1f} s"
     )
     sys.stdout.flush()
     return 0

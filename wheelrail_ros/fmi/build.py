@@ -210,7 +210,7 @@ def build_fmu(
     contact: Contact | Sequence[Contact] | None = None,
     profile: str | os.PathLike[str] | None = None,
     fmi_version: int = 2,
-    precision: str = "float64",
+    precision: str | None = None,
     coupling: str = "wheel",
     initial: str = "preloaded",
     contact_law: str = "hertz",
@@ -250,6 +250,12 @@ def build_fmu(
         head below 3.2 ms and the last two lags in float64, the rest int16 times a
         power of two with second-order error feedback (``Stepper(weights="shaped16")``).
         The FMU's resource holds the stepper's own weight rows, so the two stay equal.
+        ``None`` (default): what the Python stepper uses by default (``Stepper``'s
+        ``weights``; ``VehicleStepper``: float64). A varying-speed provider brings its
+        own rows (its ``precision``).
+    initial_speed : float, optional
+        Varying speed (a ``SpeedRows`` provider): the start value of the ``speed``
+        input, m/s (default the range's lowest).
     coupling, initial, contact_law : str
         The start values of the configuration: ``"wheel"`` (the wheel mass inside,
         input static_load) or ``"displacement"`` (input wheel_displacement);
@@ -273,6 +279,8 @@ def build_fmu(
     """
     if isinstance(fmi_version, bool) or fmi_version not in FMI_VERSIONS:
         raise ValueError(f"fmi_version must be 2 or 3, got {fmi_version!r}")
+    if precision is None:  # the Python stepper's own default representation
+        precision = _default_precision(green_path_or_matrix)
     if precision not in PRECISIONS:
         raise ValueError(f"precision must be one of {', '.join(PRECISIONS)}, got {precision!r}")
     for name, value, choices in (("coupling", coupling, COUPLINGS),
@@ -391,6 +399,20 @@ def build_fmu(
         resources["profile.csv"] = lambda path: path.write_bytes(profile_bytes)
     _build(MODEL_IDENTIFIER, fmi_version, values, resources, output, config_values, describe)
     return output
+
+
+def _default_precision(source: object) -> str:
+    """Return the representation the Python stepper for ``source`` uses by default."""
+    import inspect
+
+    from ..model.stepper import Stepper
+
+    if isinstance(source, VehicleGreen):
+        return "float64"  # PeriodicRows(precision="double")
+    if hasattr(source, "speeds"):
+        return {"double": "float64"}.get(source.precision, source.precision)  # type: ignore[attr-defined]
+    weights = inspect.signature(Stepper).parameters["weights"].default
+    return {v: k for k, v in _WEIGHTS.items()}[weights]
 
 
 def _per_wheel(name: str, value: object, kind: type, n: int) -> list:
