@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import mmap
 import os
 import time
 import zipfile
@@ -19,6 +20,7 @@ import pytest
 
 from wheelrail_ros.model import green_matrix as gm
 from wheelrail_ros.model import impulse, parameters
+from wheelrail_ros.model import matrix_file as mf
 from wheelrail_ros.model.track import PeriodicTrack
 
 CHEAP = gm.GreenMatrixSettings(speed=24, dt=1e-4, memory=0.02, fmax_hz=1000, df_hz=4, nodes=10)
@@ -43,7 +45,7 @@ def cheap(track):
 
 @pytest.fixture(scope="module")
 def cheap_file(cheap, tmp_path_factory):
-    path = tmp_path_factory.mktemp("green") / "cheap.npz"
+    path = tmp_path_factory.mktemp("green") / "cheap.wrgm"
     cheap.save(path)
     return path
 
@@ -223,38 +225,54 @@ def test_non_whole_rows_refused():
 # ------------------------------------------------------------------ the file
 
 
-def test_round_trip(track, cheap, cheap_file):
+def test_round_trip_is_mapped(track, cheap, cheap_file):
     loaded = gm.load_green_matrix(cheap_file, track, CHEAP)
     np.testing.assert_array_equal(loaded.rail, cheap.rail)
     np.testing.assert_array_equal(loaded.sleeper, cheap.sleeper)
-    assert loaded.settings == CHEAP
-    assert parameters.parameter_hash(loaded.track) == parameters.parameter_hash(track)
-    assert loaded.track == track
+    assert loaded.settings == CHEAP and loaded.track == track
+    # The arrays are read-only views of the mapped file, not copies.
+    for a in (loaded.rail, loaded.sleeper):
+        root = a
+        while isinstance(root, np.ndarray):
+            root = root.base
+        assert isinstance(getattr(root, "obj", root), mmap.mmap) and not a.flags.writeable
+        assert a.dtype == np.dtype("<f8") and a.flags.c_contiguous
     # Without the expected values, the file alone is enough.
     alone = gm.load_green_matrix(cheap_file)
     assert alone.settings == CHEAP and alone.rail.shape == (250, 201)
 
 
-def test_file_has_no_object_arrays(cheap_file):
-    with np.load(cheap_file, allow_pickle=False) as npz:
-        assert set(npz.files) == {
-            "metadata_json", "metadata_sha256", "content_sha256", "rail", "sleeper",
-        }  # fmt: skip
-        for name in npz.files:
-            assert npz[name].dtype != object
-        meta = json.loads(str(npz["metadata_json"]))
-    assert meta["format"] == gm.FORMAT_NAME and meta["version"] == gm.FORMAT_VERSION
-    assert meta["shape"] == [250, 201]
-    assert meta["settings"]["nodes"] == 10
-    assert meta["units"]["rail"] == "m/(N s)"
+def test_v2_layout_raw_aligned_and_loadable_without_this_package(cheap, cheap_file):
+    raw = cheap_file.read_bytes()
+    assert raw[:8] == mf.MAGIC
+    meta = _header(cheap_file)
+    assert meta["format"] == gm.FORMAT_NAME and meta["version"] == 2
+    assert meta["shape"] == [250, 201] and meta["settings"]["nodes"] == 10
+    assert meta["settings_sha256"] == gm.settings_hash(cheap.track, CHEAP)
+    assert meta["file_size"] == len(raw)
+    for name in ("rail", "sleeper"):
+        spec = meta["arrays"][name]
+        assert spec["offset"] % 4096 == 0 and spec["dtype"] == "<f8"
+        plain = np.memmap(cheap_file, dtype="<f8", mode="r", offset=spec["offset"],
+                          shape=tuple(spec["shape"]))  # fmt: skip
+        np.testing.assert_array_equal(plain, getattr(cheap, name))
 
 
-def _rewrite(src, dst, **changes):
-    """Copy an npz, replacing some members (hashes are NOT updated unless given)."""
-    with np.load(src, allow_pickle=False) as npz:
-        members = {k: npz[k] for k in npz.files}
-    members.update(changes)
-    np.savez(dst, **members)
+def _header(path):
+    raw = path.read_bytes()
+    length = int.from_bytes(raw[8:16], "little")
+    return json.loads(raw[48 : 48 + length])
+
+
+def _forge(src, dst, edit):
+    """Rewrite a v2 file with an edited header, every checksum recomputed (a careful forger)."""
+    meta = _header(src)
+    arrays = {k: np.array(v) for k, v in mf.read_v2(src, what="x", format_name=meta["format"],
+              versions=(meta["version"],), recompute="").__getitem__(1).items()}  # fmt: skip
+    for key in ("arrays", "content_sha256", "file_size"):
+        del meta[key]
+    edit(meta, arrays)
+    mf.write_v2(dst, meta, arrays)
 
 
 def _refused(path, *patterns, **kw):
@@ -267,88 +285,74 @@ def _refused(path, *patterns, **kw):
     return message
 
 
-def test_refuses_missing_file(tmp_path):
-    _refused(tmp_path / "nothing.npz", "no such file")
-
-
-def test_refuses_truncated_file(cheap_file, tmp_path):
+def test_refuses_missing_truncated_random_empty(cheap_file, tmp_path):
+    _refused(tmp_path / "nothing.wrgm", "no such file")
     data = cheap_file.read_bytes()
-    path = tmp_path / "truncated.npz"
-    path.write_bytes(data[: len(data) // 2])
-    _refused(path, "truncated or corrupt")
+    for name, content in [("header.wrgm", data[:40]), ("half.wrgm", data[: len(data) // 2]),
+                          ("tail.wrgm", data[:-1]), ("empty.wrgm", b""),
+                          ("random.wrgm", np.random.default_rng(0).bytes(100_000))]:  # fmt: skip
+        (tmp_path / name).write_bytes(content)
+        _refused(tmp_path / name, "truncated or corrupt")
 
 
-def test_refuses_random_bytes(tmp_path):
-    path = tmp_path / "random.npz"
-    path.write_bytes(np.random.default_rng(0).bytes(100_000))
-    _refused(path, "truncated or corrupt")
+def test_refuses_flipped_bits(cheap_file, tmp_path):
+    data = cheap_file.read_bytes()
+    meta = _header(cheap_file)
+    spots = {"header": 100, "rail": meta["arrays"]["rail"]["offset"] + 8 * 4321 + 3,
+             "sleeper": meta["arrays"]["sleeper"]["offset"] + 8 * 17}  # fmt: skip
+    for where, at in spots.items():
+        flipped = bytearray(data)
+        flipped[at] ^= 0x10
+        path = tmp_path / f"{where}.wrgm"
+        path.write_bytes(bytes(flipped))
+        _refused(path, "does not match its" if where == "header" else "corrupt")
 
 
-def test_refuses_empty_file(tmp_path):
-    path = tmp_path / "empty.npz"
-    path.write_bytes(b"")
-    _refused(path, "corrupt")
+def test_content_check_once_then_again_after_a_write(cheap, tmp_path, monkeypatch):
+    monkeypatch.setenv("WHEELRAIL_CACHE_DIR", str(tmp_path / "cache"))
+    calls = []
+    real = mf.content_sha256
+    monkeypatch.setattr(mf, "content_sha256", lambda a: calls.append(1) or real(a))
+    path = tmp_path / "m.wrgm"
+    cheap.save(path)
+    calls.clear()
+    gm.load_green_matrix(path)
+    gm.load_green_matrix(path)
+    assert len(calls) == 1  # verified once, recorded
+    gm.load_green_matrix(path, verify="always")
+    assert len(calls) == 2
+    # A bit flipped in place (same size, mtime set back): the ctime moved, so it is checked.
+    st = path.stat()
+    meta = _header(path)
+    with open(path, "r+b") as fh:
+        fh.seek(meta["arrays"]["rail"]["offset"] + 8 * 999)
+        byte = fh.read(1)
+        fh.seek(-1, os.SEEK_CUR)
+        fh.write(bytes([byte[0] ^ 1]))
+    os.utime(path, ns=(st.st_atime_ns, st.st_mtime_ns))
+    _refused(path, "matrix data does not match its checksum")
 
 
-def test_refuses_foreign_npz(tmp_path):
-    path = tmp_path / "foreign.npz"
-    np.savez(path, rail=np.zeros((3, 3)), something=np.arange(3))
-    _refused(path, "not a wheelrail_ros Green matrix", "metadata_json")
+def test_refuses_forged_headers(cheap_file, tmp_path):
+    cases = {
+        "foreign file": lambda m, a: m.update(format="someone-else/matrix"),
+        "format version 3": lambda m, a: m.update(version=3),
+        "parameters do not match their hash": lambda m, a: m["settings"].update(speed=30.0),
+        "track parameters do not match their hash": lambda m, a: m["track"]["pad"].update(
+            stiffness_z=1.0),
+        "missing rail or sleeper": lambda m, a: a.pop("sleeper"),
+    }
+    for i, (pattern, edit) in enumerate(cases.items()):
+        _forge(cheap_file, tmp_path / f"f{i}.wrgm", edit)
+        _refused(tmp_path / f"f{i}.wrgm", pattern)
 
+    def speed_and_hash(meta, arrays):  # a forged speed with its hash: the shape gives it away
+        meta["settings"]["speed"] = 30.0
+        del meta["settings_sha256"]
+        meta["settings_sha256"] = gm._sha256(json.dumps(meta, sort_keys=True).encode())
 
-def test_refuses_foreign_format_name(cheap_file, tmp_path):
-    with np.load(cheap_file) as npz:
-        meta = json.loads(str(npz["metadata_json"]))
-    meta["format"] = "someone-else/matrix"
-    text = json.dumps(meta, sort_keys=True)
-    path = tmp_path / "format.npz"
-    _rewrite(cheap_file, path, metadata_json=np.array(text),
-             metadata_sha256=np.array(gm._sha256(text.encode())))  # fmt: skip
-    _refused(path, "foreign file")
-
-
-def test_refuses_other_version(cheap_file, tmp_path):
-    with np.load(cheap_file) as npz:
-        meta = json.loads(str(npz["metadata_json"]))
-    meta["version"] = gm.FORMAT_VERSION + 1
-    text = json.dumps(meta, sort_keys=True)
-    path = tmp_path / "version.npz"
-    _rewrite(cheap_file, path, metadata_json=np.array(text),
-             metadata_sha256=np.array(gm._sha256(text.encode())))  # fmt: skip
-    _refused(path, "format version", "wheelrail precompute")
-
-
-def test_refuses_flipped_bytes_in_rail(cheap_file, tmp_path):
-    # Flip bytes inside the stored rail array, in place: the zip CRC or the
-    # content hash catches it; either way the file is refused as corrupt.
-    data = bytearray(cheap_file.read_bytes())
-    with zipfile.ZipFile(cheap_file) as z:
-        info = z.getinfo("rail.npy")
-        assert info.compress_type == zipfile.ZIP_STORED
-    start = info.header_offset + 30 + len(info.filename) + len(info.extra)
-    middle = start + info.file_size // 2
-    data[middle : middle + 8] = bytes(b ^ 0xFF for b in data[middle : middle + 8])
-    path = tmp_path / "flipped.npz"
-    path.write_bytes(bytes(data))
-    _refused(path, "corrupt")
-
-
-def test_refuses_modified_rail_content(cheap, cheap_file, tmp_path):
-    # The same change written as a valid zip (CRC updated): only the content hash sees it.
-    rail = cheap.rail.copy()
-    rail[17, 33] *= 1.0 + 1e-12
-    path = tmp_path / "content.npz"
-    _rewrite(cheap_file, path, rail=rail)
-    _refused(path, "matrix data does not match its hash")
-
-
-def test_refuses_edited_metadata(cheap_file, tmp_path):
-    with np.load(cheap_file) as npz:
-        meta = json.loads(str(npz["metadata_json"]))
-    meta["settings"]["speed"] = 12.0
-    path = tmp_path / "meta.npz"
-    _rewrite(cheap_file, path, metadata_json=np.array(json.dumps(meta, sort_keys=True)))
-    _refused(path, "metadata does not match its hash")
+    _forge(cheap_file, tmp_path / "speed.wrgm", speed_and_hash)
+    _refused(tmp_path / "speed.wrgm", "does not match its settings")
 
 
 def test_refuses_other_track_as_stale(track, cheap_file):
@@ -367,11 +371,64 @@ def test_refuses_other_settings_as_stale(track, cheap_file, field, value):
 
 
 def test_save_is_atomic_and_leaves_no_temporaries(cheap, tmp_path):
-    path = tmp_path / "m.npz"
+    path = tmp_path / "m.wrgm"
     cheap.save(path)
     cheap.save(path)  # overwrite
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["m.npz"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["m.wrgm"]
     gm.load_green_matrix(path, cheap.track, CHEAP)
+
+
+# ------------------------------------------------------------------ version 1
+
+
+@pytest.fixture(scope="module")
+def v1_file(cheap, tmp_path_factory):
+    path = tmp_path_factory.mktemp("v1") / "cheap.npz"
+    cheap.save(path, version=1)
+    return path
+
+
+def test_v1_still_loads(track, cheap, v1_file):
+    with np.load(v1_file, allow_pickle=False) as npz:
+        assert set(npz.files) == {
+            "metadata_json", "metadata_sha256", "content_sha256", "rail", "sleeper",
+        }  # fmt: skip
+        assert json.loads(str(npz["metadata_json"]))["version"] == 1
+    loaded = gm.load_green_matrix(v1_file, track, CHEAP)
+    np.testing.assert_array_equal(loaded.rail, cheap.rail)
+    np.testing.assert_array_equal(loaded.sleeper, cheap.sleeper)
+
+
+def _rewrite(src, dst, **changes):
+    """Copy a v1 npz, replacing some members (hashes are NOT updated unless given)."""
+    with np.load(src, allow_pickle=False) as npz:
+        members = {k: npz[k] for k in npz.files}
+    members.update(changes)
+    np.savez(dst, **members)
+
+
+def test_v1_refusals(cheap, v1_file, tmp_path):
+    np.savez(tmp_path / "foreign.npz", rail=np.zeros((3, 3)))
+    _refused(tmp_path / "foreign.npz", "not a wheelrail_ros Green matrix", "metadata_json")
+    with np.load(v1_file) as npz:
+        meta = json.loads(str(npz["metadata_json"]))
+    meta["format"] = "someone-else/matrix"
+    text = json.dumps(meta, sort_keys=True)
+    _rewrite(v1_file, tmp_path / "format.npz", metadata_json=np.array(text),
+             metadata_sha256=np.array(gm._sha256(text.encode())))  # fmt: skip
+    _refused(tmp_path / "format.npz", "foreign file")
+    rail = cheap.rail.copy()
+    rail[17, 33] *= 1.0 + 1e-12
+    _rewrite(v1_file, tmp_path / "content.npz", rail=rail)
+    _refused(tmp_path / "content.npz", "matrix data does not match its hash")
+    # Bytes flipped in the stored array, in place: the zip CRC or the content hash.
+    data = bytearray(v1_file.read_bytes())
+    with zipfile.ZipFile(v1_file) as z:
+        info = z.getinfo("rail.npy")
+    middle = info.header_offset + 30 + len(info.filename) + len(info.extra) + info.file_size // 2
+    data[middle : middle + 8] = bytes(b ^ 0xFF for b in data[middle : middle + 8])
+    (tmp_path / "flipped.npz").write_bytes(bytes(data))
+    _refused(tmp_path / "flipped.npz", "corrupt")
 
 
 # ------------------------------------------------------------------ the cache
@@ -437,7 +494,7 @@ def test_cache_recomputes_a_corrupt_file(track, tmp_path):
 def test_saved_file_respects_umask(cheap, tmp_path):
     old = os.umask(0o022)
     try:
-        path = tmp_path / "mode.npz"
+        path = tmp_path / "mode.wrgm"
         cheap.save(path)
     finally:
         os.umask(old)

@@ -114,7 +114,7 @@ def test_refused_before_any_work(script, tmp_path, args, needles):
         assert needle in line, line
     assert proc.stdout == ""
     # Nothing was computed into the cache.
-    assert not (tmp_path / "cache").exists() or not any((tmp_path / "cache").glob("*.npz"))
+    assert not (tmp_path / "cache").exists() or not any((tmp_path / "cache").glob("*.wrgm"))
 
 
 def test_memory_limit_variable_is_honoured(script, tmp_path):
@@ -200,7 +200,7 @@ def test_concurrent_precomputes_compute_once(script, tmp_path):
     assert [p.returncode for p in procs] == [0, 0], outs
     summaries = sorted(out.splitlines()[1].split(":")[0] for out, _ in outs)
     assert summaries == ["green matrix computed", "green matrix reused"]
-    assert len([p for p in c.glob("green-*.npz") if "table" not in p.name]) == 1
+    assert len(list(c.glob("green-*.wrgm"))) == 1
 
 
 # ------------------------------------------------------------------ files
@@ -212,7 +212,7 @@ def cheap_file(tmp_path_factory):
     settings = gm.GreenMatrixSettings(speed=24, dt=1e-4, memory=0.05, fmax_hz=2000, df_hz=4,
                                       nodes=10)  # fmt: skip
     path = tmp_path_factory.mktemp("files") / "cheap.npz"
-    gm.compute_green_matrix(track, settings).save(path)
+    gm.compute_green_matrix(track, settings).save(path, version=1)  # v1: forged below as .npz
     return path
 
 
@@ -377,7 +377,7 @@ def test_interrupted_run_leaves_no_partial_matrix(script, tmp_path):
         time.sleep(0.02)
     proc.kill()
     proc.wait(timeout=30)
-    assert not any(gm.load_green_matrix(p) is None for p in c.glob("green-*.npz"))
+    assert not any(gm.load_green_matrix(p) is None for p in c.glob("green-*.wrgm"))
     again = run(script, "precompute", *CHEAP, "--memory", "0.04", cwd=tmp_path, cache_dir=c)
     assert again.returncode == 0, again.stderr
 
@@ -437,7 +437,7 @@ def test_fmu_output_checked_before_any_work(script, tmp_path, cheap_file):
     proc = run(script, "fmu", "-o", str(tmp_path / "missing" / "x.fmu"),
                cwd=tmp_path, cache_dir=tmp_path / "c2")  # fmt: skip
     assert "no such directory" in error_line(proc)
-    assert not (tmp_path / "c2").exists() or not any((tmp_path / "c2").glob("green-*.npz"))
+    assert not (tmp_path / "c2").exists() or not any((tmp_path / "c2").glob("green-*.wrgm"))
     # --memory belongs to the cached matrix, not to a given file.
     proc = run(script, "fmu", "--green", str(cheap_file), "--memory", "0.02", "-o",
                str(out_dir), cwd=tmp_path, cache_dir=tmp_path / "c")  # fmt: skip

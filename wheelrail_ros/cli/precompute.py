@@ -30,9 +30,10 @@ def _add_precompute(subparsers: Subparsers) -> None:
         help="compute the track's Green matrix (section 4) into a file or the cache",
         description=(
             "Compute the rail and sleeper Green matrices of section 4 (N_g = d/(V dt) contact "
-            "positions of one bay by N_t = T/dt + 1 lags) and write them to a checked .npz "
-            "file. Without -o the matrix goes into the cache (WHEELRAIL_CACHE_DIR, else "
-            "XDG_CACHE_HOME/wheelrail_ros, else ~/.cache/wheelrail_ros), where the "
+            "positions of one bay by N_t = T/dt + 1 lags) and write them to a checked file "
+            "(Green matrix format v2: raw arrays, memory-mapped when loaded). Without -o the "
+            "matrix goes into the cache (WHEELRAIL_CACHE_DIR, else XDG_CACHE_HOME/wheelrail_ros, "
+            "else ~/.cache/wheelrail_ros), where the "
             "simulations find it; a valid cached matrix is reused, not recomputed."
         ),
     )
@@ -76,7 +77,9 @@ def _add_precompute(subparsers: Subparsers) -> None:
         help="Chebyshev-Lobatto nodes per bay of the spatial interpolation (16)",
     )
     where = p.add_mutually_exclusive_group()
-    where.add_argument("-o", "--output", metavar="FILE", default=None, help="write FILE (.npz)")
+    where.add_argument(
+        "-o", "--output", metavar="FILE", default=None, help="write FILE (format v2; e.g. g.wrgm)"
+    )
     where.add_argument(
         "--cache",
         action="store_true",

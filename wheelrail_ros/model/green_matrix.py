@@ -26,18 +26,16 @@ splines.
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import json
 import math
-import zipfile
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
-from . import cache
+from . import cache, matrix_file
 from .green_table import GreenTable, compute_green_table, green_table
 from .impulse import (
     DEFAULT_DF_HZ,
@@ -46,13 +44,16 @@ from .impulse import (
 from .parameters import ParameterError, Track, parameter_hash, to_dict
 
 FORMAT_NAME = "wheelrail_ros/green-matrix"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
+READ_VERSIONS = (1, 2)
+"""Versions :func:`load_green_matrix` reads: 1 (``.npz``) and 2 (mapped, :mod:`.matrix_file`)."""
+FILE_SUFFIX = ".wrgm"
 Real = npt.NDArray[np.float64]
 Progress = Callable[[str, float], None]
 
 
-class GreenMatrixFileError(ValueError):
-    """A Green matrix file that cannot be used: unreadable, corrupt, foreign or stale."""
+GreenMatrixFileError = matrix_file.MatrixFileError
+"""A Green matrix file that cannot be used: unreadable, corrupt, foreign or stale."""
 
 
 def _check_whole(name: str, value: float, what: str) -> int:
@@ -160,109 +161,39 @@ class GreenMatrix:
         """Everything the matrix depends on, as stored in the file."""
         return _metadata(self.track, self.settings, self.rail.shape)
 
-    def save(self, path: str | Path) -> None:
-        """Write the matrix to ``path`` (.npz, no pickle), atomically."""
-        path = Path(path)
-        meta = self.metadata()
-        meta_json = json.dumps(meta, sort_keys=True)
-        arrays = {"rail": self.rail, "sleeper": self.sleeper}
-        with cache.atomic_write(path) as fh:
-            np.savez(
-                fh,
-                metadata_json=np.array(meta_json),
-                metadata_sha256=np.array(_sha256(meta_json.encode())),
-                content_sha256=np.array(_content_hash(arrays)),
-                **arrays,
-            )
+    def save(self, path: str | Path, version: int = FORMAT_VERSION) -> None:
+        """Write the matrix to ``path`` atomically, in format v2 (mapped on load; no pickle).
+
+        ``version=1`` writes the previous ``.npz`` format, for tools that still need it.
+        """
+        if version == 1:
+            _save_v1(path, self.track, self.settings, {"rail": self.rail, "sleeper": self.sleeper})
+            return
+        if version != FORMAT_VERSION:
+            raise ValueError(f"version must be 1 or {FORMAT_VERSION}, got {version!r}")
+        matrix_file.write_v2(path, self.metadata(), {"rail": self.rail, "sleeper": self.sleeper})
 
 
-def _sha256(data: bytes) -> str:
-    return hashlib.sha256(data).hexdigest()
-
-
-def _content_hash(arrays: dict[str, Real]) -> str:
-    h = hashlib.sha256()
-    for name in sorted(arrays):
-        a = np.ascontiguousarray(arrays[name], dtype="<f8")
-        h.update(name.encode() + str(a.shape).encode())
-        h.update(memoryview(a).cast("B"))  # the same bytes as a.tobytes(), without a copy
-    return h.hexdigest()
-
-
-def read_checked_npz(
-    path: Path,
-    *,
-    what: str,
-    format_name: str,
-    version: int,
-    arrays: Sequence[str] | None,
-    recompute: str,
-) -> tuple[dict[str, Any], dict[str, Real]]:
-    """Read a checked ``.npz`` file: its metadata and arrays, both verified against their hashes.
-
-    The one reader of this package's file formats (the Green matrix, the vehicle
-    matrices): no pickle; a missing, truncated, corrupt, foreign, other-version or
-    modified file raises :class:`GreenMatrixFileError` naming the file and the reason.
-
-    Parameters
-    ----------
-    path : Path
-        The file.
-    what : str
-        What the file is, for the messages ("Green matrix file").
-    format_name, version : str, int
-        The format this reader accepts.
-    arrays : sequence of str, or None
-        The arrays the file must hold; None takes every array named ``matrix_*``.
-    recompute : str
-        The command that makes the file again, for the message on another version.
-
-    Returns
-    -------
-    (dict, dict of ndarray)
-        The metadata and the arrays.
-    """
-    where = f"{what} {path}"
-    if not path.is_file():
-        raise GreenMatrixFileError(f"{where}: no such file")
-    try:
-        with np.load(path, allow_pickle=False) as npz:
-            names = set(npz.files)
-            need = {"metadata_json", "metadata_sha256", "content_sha256"} | set(arrays or ())
-            if not need <= names:
-                raise GreenMatrixFileError(
-                    f"{where}: not a wheelrail_ros {what.removesuffix(' file')} (missing "
-                    f"{', '.join(sorted(need - names))})"
-                )
-            meta_json = str(npz["metadata_json"])
-            meta_hash = str(npz["metadata_sha256"])
-            content_hash = str(npz["content_sha256"])
-            wanted = arrays or [n for n in npz.files if n.startswith("matrix_")]
-            data = {name: npz[name] for name in wanted}
-    except GreenMatrixFileError:
-        raise
-    except (zipfile.BadZipFile, EOFError, OSError, ValueError, KeyError) as exc:
-        raise GreenMatrixFileError(f"{where}: truncated or corrupt ({exc})") from None
-    try:
-        meta = json.loads(meta_json)
-    except json.JSONDecodeError:
-        raise GreenMatrixFileError(f"{where}: corrupt metadata") from None
-    if not isinstance(meta, dict) or meta.get("format") != format_name:
-        fmt = meta.get("format") if isinstance(meta, dict) else None
-        raise GreenMatrixFileError(f"{where}: foreign file (format {fmt!r})")
-    if meta.get("version") != version:
-        raise GreenMatrixFileError(
-            f"{where}: format version {meta.get('version')!r}, this release reads "
-            f"{version}; recompute it with `{recompute}`"
+def _save_v1(path: str | Path, track: Track, settings: GreenMatrixSettings, arrays: dict) -> None:
+    meta = _metadata(track, settings, arrays["rail"].shape) | {"version": 1}
+    del meta["settings_sha256"]
+    meta_json = json.dumps(meta, sort_keys=True)
+    with cache.atomic_write(path) as fh:
+        np.savez(
+            fh,
+            metadata_json=np.array(meta_json),
+            metadata_sha256=np.array(_sha256(meta_json.encode())),
+            content_sha256=np.array(_content_hash(arrays)),
+            **arrays,
         )
-    if _sha256(meta_json.encode()) != meta_hash:
-        raise GreenMatrixFileError(f"{where}: metadata does not match its hash (modified?)")
-    if _content_hash(data) != content_hash:
-        raise GreenMatrixFileError(f"{where}: matrix data does not match its hash (corrupt)")
-    return meta, data
 
 
-def _metadata(track: Track, settings: GreenMatrixSettings, shape: tuple[int, int]) -> dict:
+_sha256 = matrix_file.sha256_hex
+_content_hash = matrix_file.v1_content_hash  # the v1 files' content hash
+read_checked_npz = matrix_file.read_checked_npz
+
+
+def _identity(track: Track, settings: GreenMatrixSettings, shape: tuple[int, int]) -> dict:
     return {
         "format": FORMAT_NAME,
         "version": FORMAT_VERSION,
@@ -274,18 +205,48 @@ def _metadata(track: Track, settings: GreenMatrixSettings, shape: tuple[int, int
     }
 
 
+_IDENTITY_KEYS = ("format", "version", "track", "track_sha256", "settings", "shape", "units")
+
+
+def _metadata(track: Track, settings: GreenMatrixSettings, shape: tuple[int, int]) -> dict:
+    meta = _identity(track, settings, shape)
+    meta["settings_sha256"] = _sha256(json.dumps(meta, sort_keys=True).encode())
+    return meta
+
+
 def settings_hash(track: Track, settings: GreenMatrixSettings) -> str:
     """SHA-256 of the track parameters and settings: the identity of a matrix."""
     shape = settings.shape(track.sleeper.spacing)
-    return _sha256(json.dumps(_metadata(track, settings, shape), sort_keys=True).encode())
+    return _metadata(track, settings, shape)["settings_sha256"]
+
+
+def read_matrix_file(
+    path: str | Path, what: str, recompute: str, verify: str = "once",
+    v1: tuple[str, int, tuple[str, ...] | None] = (FORMAT_NAME, 1, ("rail", "sleeper")),
+) -> tuple[dict[str, Any], dict[str, Real]]:  # fmt: skip
+    """Read a Green matrix file of either version: (metadata, arrays), checked.
+
+    v2 is mapped (:func:`~wheelrail_ros.model.matrix_file.read_v2`); a v1 ``.npz``
+    is read by :func:`~wheelrail_ros.model.matrix_file.read_checked_npz` with the
+    format name, version and arrays of ``v1``.
+    """
+    path = Path(path)
+    if matrix_file.is_v2(path):
+        return matrix_file.read_v2(path, what=what, format_name=FORMAT_NAME,
+                                   versions=(FORMAT_VERSION,), recompute=recompute,
+                                   verify=verify)  # fmt: skip
+    name, version, arrays = v1
+    return matrix_file.read_checked_npz(path, what=what, format_name=name, version=version,
+                                        arrays=arrays, recompute=recompute)  # fmt: skip
 
 
 def load_green_matrix(
     path: str | Path,
     track: Track | None = None,
     settings: GreenMatrixSettings | None = None,
+    verify: str = "once",
 ) -> GreenMatrix:
-    """Load and check a Green matrix file.
+    """Load and check a Green matrix file (format v2, mapped; or v1).
 
     Parameters
     ----------
@@ -294,6 +255,15 @@ def load_green_matrix(
     track, settings : optional
         When given, the file must have been computed for exactly these; a
         file made for other values is refused as stale, naming what differs.
+    verify : {"once", "always"}
+        v2: verify the content checksum once per file and record it, or on
+        every load (:mod:`~wheelrail_ros.model.matrix_file`). v1 files are
+        always verified (they are read whole).
+
+    Returns
+    -------
+    GreenMatrix
+        For v2 the arrays are read-only views of the mapped file.
 
     Raises
     ------
@@ -301,40 +271,60 @@ def load_green_matrix(
         Missing, truncated, corrupt, foreign, of another format version,
         tampered with, or stale; the message names the file and the reason.
     """
+    path = Path(path)
+    meta, arrays = read_matrix_file(path, "Green matrix file", "wheelrail precompute", verify)
+    where = f"Green matrix file {path}"
+    if not {"rail", "sleeper"} <= set(arrays):
+        raise GreenMatrixFileError(f"{where}: not a Green matrix (missing rail or sleeper)")
+    file_track, file_settings = checked_parameters(meta, where)
+    shape = tuple(meta["shape"])
+    if arrays["rail"].shape != shape or arrays["sleeper"].shape != shape:
+        raise GreenMatrixFileError(f"{where}: matrix shape does not match its metadata")
+    check_wanted(where, file_track, file_settings, track, settings)
+    return GreenMatrix(file_track, file_settings, arrays["rail"], arrays["sleeper"])
+
+
+def checked_parameters(meta: dict[str, Any], where: str) -> tuple[Track, GreenMatrixSettings]:
+    """Return the track and settings of a file's metadata, checked against hashes and shape.
+
+    Raises :class:`GreenMatrixFileError` (naming ``where``) for invalid parameters,
+    a track or (v2) parameter hash that does not match, or a shape that does not
+    follow from the settings (an edited setting with its hash recomputed).
+    """
     from .parameters import from_dict  # local: keeps the import graph one-way
 
-    path = Path(path)
-    meta, arrays = read_checked_npz(
-        path,
-        what="Green matrix file",
-        format_name=FORMAT_NAME,
-        version=FORMAT_VERSION,
-        arrays=("rail", "sleeper"),
-        recompute="wheelrail precompute",
-    )
-    where = f"Green matrix file {path}"
     try:
         file_track = from_dict({**meta["track"], "wheel": _DUMMY_WHEEL, "contact": _DUMMY_CONTACT})
         file_settings = GreenMatrixSettings(**meta["settings"])
-    except (ParameterError, TypeError) as exc:
+        shape = tuple(int(n) for n in meta.get("shape", ()))
+    except (ParameterError, TypeError, KeyError, ValueError) as exc:
         raise GreenMatrixFileError(f"{where}: invalid parameters inside: {exc}") from None
     file_track = file_track.track
     if parameter_hash(file_track) != meta.get("track_sha256"):
         raise GreenMatrixFileError(f"{where}: track parameters do not match their hash")
-    shape = tuple(meta.get("shape", ()))
-    if arrays["rail"].shape != shape or arrays["sleeper"].shape != shape:
-        raise GreenMatrixFileError(f"{where}: matrix shape does not match its metadata")
-    try:  # an edited setting with its hash recomputed must not run on the wrong shape
+    try:
         expected = file_settings.shape(file_track.sleeper.spacing)
     except ParameterError as exc:
         raise GreenMatrixFileError(f"{where}: invalid settings inside: {exc}") from None
+    if meta.get("version", 1) >= 2 and meta.get("settings_sha256") != _sha256(
+        json.dumps({k: meta.get(k) for k in _IDENTITY_KEYS}, sort_keys=True).encode()
+    ):
+        raise GreenMatrixFileError(f"{where}: parameters do not match their hash (modified?)")
     if shape != expected:
         raise GreenMatrixFileError(
-            f"{where}: matrix shape {shape[0]} x {shape[1]} does not match its settings "
+            f"{where}: matrix shape {' x '.join(map(str, shape))} does not match its settings "
             f"(N_g x N_t = {expected[0]} x {expected[1]} for d = "
             f"{file_track.sleeper.spacing:g} m, V = {file_settings.speed:g} m/s, "
             f"dt = {file_settings.dt:g} s, T = {file_settings.memory:g} s)"
         )
+    return file_track, file_settings
+
+
+def check_wanted(
+    where: str, file_track: Track, file_settings: GreenMatrixSettings,
+    track: Track | None, settings: GreenMatrixSettings | None,
+) -> None:  # fmt: skip
+    """Refuse, as stale, a file made for another track or settings than those wanted."""
     if track is not None and parameter_hash(track) != parameter_hash(file_track):
         raise GreenMatrixFileError(
             f"{where}: stale, computed for other track parameters ({_diff(file_track, track)})"
@@ -347,7 +337,6 @@ def load_green_matrix(
             if getattr(settings, f.name) != getattr(file_settings, f.name)
         ]
         raise GreenMatrixFileError(f"{where}: stale, computed for {'; '.join(differ)}")
-    return GreenMatrix(file_track, file_settings, arrays["rail"], arrays["sleeper"])
 
 
 _DUMMY_WHEEL = {"mass": 1.0, "static_load": 0.0}
@@ -459,7 +448,7 @@ def cached_green_matrix(
         The cache directory cannot be created or written.
     """
     settings = settings or GreenMatrixSettings()
-    path = cache.entry_path(f"green-{settings_hash(track, settings)[:20]}.npz", cache_dir)
+    path = cache.entry_path(f"green-{settings_hash(track, settings)[:20]}{FILE_SUFFIX}", cache_dir)
 
     def compute() -> GreenMatrix:
         # The speed-independent table is cached too: another speed on this track is cheap.

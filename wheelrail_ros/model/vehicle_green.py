@@ -31,8 +31,6 @@ import dataclasses
 import hashlib
 import json
 import math
-import os
-import tempfile
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -40,26 +38,26 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from . import cache, matrix_file
 from .green_matrix import (
+    FILE_SUFFIX,
     GreenMatrix,
     GreenMatrixFileError,
     GreenMatrixSettings,
-    _content_hash,
     _metadata,
-    _sha256,
-    read_checked_npz,
+    check_wanted,
+    checked_parameters,
+    read_matrix_file,
+    settings_hash,
 )
-from .parameters import ParameterError, Track, from_dict, parameter_hash
+from .parameters import ParameterError, Track, parameter_hash
 
 Real = npt.NDArray[np.float64]
 Progress = Callable[[str, float], None]
-FORMAT_NAME = "wheelrail_ros/vehicle-green"
-FORMAT_VERSION = 1
+V1_FORMAT_NAME = "wheelrail_ros/vehicle-green"
+"""The separate vehicle file of the previous release (version 1), still read."""
 DEFAULT_REACH_M = 12.0
 """Default distance beyond which a whole pair of wheels is uncoupled, m (20 bays)."""
-
-_DUMMY = {"wheel": {"mass": 1.0, "static_load": 0.0}, "contact": {"hertz_constant": 1.0}}
-
 
 def check_offsets(offsets: Sequence[float]) -> tuple[float, ...]:
     """Return the wheel offsets as floats; refuse non-finite, negative, duplicate or no 0."""
@@ -129,6 +127,9 @@ class VehicleGreen:
         Pairs farther apart than this over the whole memory are dropped, m.
     dropped_max_abs : float
         Largest |g| dropped by the truncation, m/(N s) (0 if nothing was).
+    sleeper : ndarray, shape (N_g, N_t), or None
+        The single wheel's sleeper matrix (in every file since format v2; None
+        when read from a v1 vehicle file).
     """
 
     track: Track
@@ -140,6 +141,7 @@ class VehicleGreen:
     pair_shift: npt.NDArray[np.int64]
     reach_m: float
     dropped_max_abs: float
+    sleeper: Real | None = None
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -152,57 +154,49 @@ class VehicleGreen:
         return sum(m.nbytes for m in self.matrices)
 
     def metadata(self) -> dict[str, Any]:
-        """Everything the matrices depend on, as stored in the file."""
+        """Everything the matrices depend on, as stored in the file (format v2)."""
         return _vehicle_metadata(self.track, self.settings, self.offsets, self.reach_m) | {
+            "vehicle": self._vehicle_section(),
+        }
+
+    def _vehicle_section(self) -> dict[str, Any]:
+        return {
+            "offsets": [float(a) for a in self.offsets],
+            "reach_m": float(self.reach_m),
             "keys": [list(k) for k in self.keys],
             "pair_index": self.pair_index.tolist(),
             "pair_shift": self.pair_shift.tolist(),
             "dropped_max_abs": self.dropped_max_abs,
+            "vehicle_sha256": vehicle_hash(self.track, self.settings, self.offsets, self.reach_m),
         }
 
     def save(self, path: str | Path) -> None:
-        """Write the matrices to ``path`` (.npz, no pickle), atomically."""
-        path = Path(path)
-        meta_json = json.dumps(self.metadata(), sort_keys=True)
-        arrays = {f"matrix_{q}": m for q, m in enumerate(self.matrices)}
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-        os.close(fd)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        try:
-            with open(tmp, "wb") as fh:
-                np.savez(
-                    fh,
-                    metadata_json=np.array(meta_json),
-                    metadata_sha256=np.array(_sha256(meta_json.encode())),
-                    content_sha256=np.array(_content_hash(arrays)),
-                    **arrays,
-                )
-            os.replace(tmp, path)
-        finally:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
+        """Write the matrices to ``path`` in Green matrix format v2, atomically.
+
+        One file holds the single-wheel ``rail`` and ``sleeper`` matrices (so
+        :func:`~wheelrail_ros.model.green_matrix.load_green_matrix` reads it too)
+        and the other matrices as ``cross_<q>``, with the pair tables in the header.
+        """
+        if self.sleeper is None:
+            raise ValueError("the sleeper matrix is needed to save (a v1 vehicle file has none)")
+        arrays = {"rail": self.matrices[0], "sleeper": self.sleeper}
+        arrays |= {f"cross_{q}": m for q, m in enumerate(self.matrices) if q > 0}
+        matrix_file.write_v2(path, self.metadata(), arrays)
 
 
 def _vehicle_metadata(
     track: Track, settings: GreenMatrixSettings, offsets: Sequence[float], reach: float
 ) -> dict[str, Any]:
-    base = _metadata(track, settings, settings.shape(track.sleeper.spacing))
-    base.update(
-        format=FORMAT_NAME,
-        version=FORMAT_VERSION,
-        offsets=[float(a) for a in offsets],
-        reach_m=float(reach),
-    )
-    return base
+    del offsets, reach  # in the "vehicle" section
+    return _metadata(track, settings, settings.shape(track.sleeper.spacing))
 
 
 def vehicle_hash(
     track: Track, settings: GreenMatrixSettings, offsets: Sequence[float], reach: float
 ) -> str:
     """SHA-256 of track, settings, offsets and reach: the identity of a vehicle file."""
-    meta = _vehicle_metadata(track, settings, offsets, reach)
+    meta = {"settings_sha256": settings_hash(track, settings),
+            "offsets": [float(a) for a in offsets], "reach_m": float(reach)}  # fmt: skip
     return hashlib.sha256(json.dumps(meta, sort_keys=True).encode()).hexdigest()
 
 
@@ -287,7 +281,8 @@ def compute_vehicle_green(
     dropped = _edge_magnitude(green, reach) if (index < 0).any() else 0.0
     report("cross matrices", 1.0)
     return VehicleGreen(
-        green.track, s, offsets, tuple(matrices), tuple(keys), index, shift, float(reach), dropped
+        green.track, s, offsets, tuple(matrices), tuple(keys), index, shift, float(reach), dropped,
+        green.sleeper,
     )
 
 
@@ -312,47 +307,62 @@ def load_vehicle_green(
     track: Track | None = None,
     settings: GreenMatrixSettings | None = None,
     offsets: Sequence[float] | None = None,
+    verify: str = "once",
 ) -> VehicleGreen:
-    """Load and check a vehicle Green matrix file (refused by name if foreign or stale)."""
+    """Load and check the matrices of N wheels (refused by name if foreign, damaged or stale).
+
+    Reads Green matrix files of format v2 (mapped: a file without cross matrices
+    is one wheel at offset 0) and the separate ``wheelrail_ros/vehicle-green``
+    v1 files of the previous release.
+    """
     path = Path(path)
-    meta, arrays = read_checked_npz(
-        path,
-        what="vehicle Green matrix file",
-        format_name=FORMAT_NAME,
-        version=FORMAT_VERSION,
-        arrays=None,
-        recompute="wheelrail precompute --wheels",
-    )
     where = f"vehicle Green matrix file {path}"
+    meta, arrays = read_matrix_file(path, "vehicle Green matrix file",
+                                    "wheelrail precompute --wheels", verify,
+                                    v1=(V1_FORMAT_NAME, 1, None))  # fmt: skip
+    v1 = meta.get("format") == V1_FORMAT_NAME
+    if v1:
+        meta = {**meta, "version": 1}
+    file_track, file_settings = checked_parameters(meta, where)
     try:
-        file_track = from_dict({**meta["track"], **_DUMMY}).track
-        file_settings = GreenMatrixSettings(**meta["settings"])
-        file_offsets = check_offsets(meta["offsets"])
-        keys = [tuple(float(v) for v in k) for k in meta["keys"]]
-        index = np.array(meta["pair_index"], dtype=np.int64)
-        shift = np.array(meta["pair_shift"], dtype=np.int64)
-        matrices = tuple(arrays[f"matrix_{q}"] for q in range(len(keys)))
-    except (ParameterError, TypeError, KeyError) as exc:
+        if v1:
+            section = meta
+        elif "vehicle" in meta:
+            section = meta["vehicle"]
+        else:  # a single-wheel file: one wheel at 0
+            section = {"offsets": [0.0], "reach_m": 1.0, "keys": [[0.0, 0.0]], "pair_index": [[0]],
+                       "pair_shift": [[0]], "dropped_max_abs": 0.0}  # fmt: skip
+        file_offsets = check_offsets(section["offsets"])
+        keys = [tuple(float(v) for v in k) for k in section["keys"]]
+        index = np.array(section["pair_index"], dtype=np.int64)
+        shift = np.array(section["pair_shift"], dtype=np.int64)
+        reach, dropped = float(section["reach_m"]), float(section["dropped_max_abs"])
+        if v1:
+            matrices = tuple(arrays[f"matrix_{q}"] for q in range(len(keys)))
+            sleeper = None
+        else:
+            matrices = (arrays["rail"],) + tuple(arrays[f"cross_{q}"] for q in range(1, len(keys)))
+            sleeper = arrays["sleeper"]
+    except (ParameterError, TypeError, KeyError, ValueError) as exc:
         raise GreenMatrixFileError(f"{where}: invalid contents: {exc}") from None
-    if parameter_hash(file_track) != meta.get("track_sha256"):
-        raise GreenMatrixFileError(f"{where}: track parameters do not match their hash")
+    if not v1 and "vehicle" in meta and section.get("vehicle_sha256") != vehicle_hash(
+        file_track, file_settings, file_offsets, reach
+    ):
+        raise GreenMatrixFileError(f"{where}: wheel offsets do not match their hash (modified?)")
     n = len(file_offsets)
     shape = tuple(meta.get("shape", ()))
     if index.shape != (n, n) or shift.shape != (n, n) or index.max() >= len(keys):
         raise GreenMatrixFileError(f"{where}: pair tables do not match the offsets")
     if any(m.shape != shape for m in matrices):
         raise GreenMatrixFileError(f"{where}: matrix shape does not match its metadata")
-    if track is not None and parameter_hash(track) != parameter_hash(file_track):
-        raise GreenMatrixFileError(f"{where}: stale, computed for other track parameters")
-    if settings is not None and settings != file_settings:
-        raise GreenMatrixFileError(f"{where}: stale, computed for other settings")
+    check_wanted(where, file_track, file_settings, track, settings)
     if offsets is not None and check_offsets(offsets) != file_offsets:
         raise GreenMatrixFileError(
             f"{where}: stale, computed for offsets {list(file_offsets)}, not {list(offsets)}"
         )
     return VehicleGreen(
         file_track, file_settings, file_offsets, matrices, tuple(keys), index, shift,  # type: ignore[arg-type]
-        float(meta["reach_m"]), float(meta["dropped_max_abs"]),
+        reach, dropped, sleeper,
     )  # fmt: skip
 
 
@@ -360,7 +370,8 @@ def single_wheel(green: GreenMatrix) -> VehicleGreen:
     """Return the one-wheel :class:`VehicleGreen` of a single-wheel matrix (no file needed)."""
     keys, index, shift = plan(green.settings, (0.0,), green.track.sleeper.spacing, 1.0)
     return VehicleGreen(
-        green.track, green.settings, (0.0,), (green.rail,), tuple(keys), index, shift, 1.0, 0.0
+        green.track, green.settings, (0.0,), (green.rail,), tuple(keys), index, shift, 1.0, 0.0,
+        green.sleeper,
     )
 
 
@@ -384,24 +395,30 @@ def cached_vehicle_green(
 
     offsets = check_offsets(offsets)
     directory = Path(cache_dir) if cache_dir is not None else default_cache_dir()
-    directory.mkdir(parents=True, exist_ok=True)
     if len(offsets) == 1:
         if green is not None:
             return single_wheel(green), directory
         green, path = cached_green_matrix(track, settings, directory, progress)
         return single_wheel(green), path
-    path = directory / f"vehicle-{vehicle_hash(track, settings, offsets, reach)[:20]}.npz"
-    if path.exists():
-        try:
-            return load_vehicle_green(path, track, settings, offsets), path
-        except GreenMatrixFileError:
-            pass  # a damaged cache entry is simply recomputed
-    if green is None:
-        green, _ = cached_green_matrix(track, settings, directory, progress)
-    elif parameter_hash(green.track) != parameter_hash(track) or green.settings != settings:
-        raise ValueError("the single-wheel matrix given is for another track or settings")
-    vehicle = compute_vehicle_green(
-        green, offsets, reach=reach, cache_dir=directory, progress=progress
+    name = f"vehicle-{vehicle_hash(track, settings, offsets, reach)[:20]}{FILE_SUFFIX}"
+    path = cache.entry_path(name, directory)
+
+    def compute() -> VehicleGreen:
+        single = green
+        if single is None:
+            single, _ = cached_green_matrix(track, settings, directory, progress)
+        elif parameter_hash(single.track) != parameter_hash(track) or single.settings != settings:
+            raise ValueError("the single-wheel matrix given is for another track or settings")
+        return compute_vehicle_green(
+            single, offsets, reach=reach, cache_dir=directory, progress=progress
+        )
+
+    vehicle, _ = cache.load_or_compute(
+        path,
+        load=lambda p: load_vehicle_green(p, track, settings, offsets),
+        compute=compute,
+        save=lambda v, p: v.save(p),
+        load_errors=(GreenMatrixFileError,),
+        what="vehicle green matrices",
     )
-    vehicle.save(path)
     return vehicle, path

@@ -10,12 +10,11 @@ from __future__ import annotations
 
 import contextlib
 import logging
-import zipfile
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from ..model import cache
+from ..model import cache, matrix_file
 from ..model.green_matrix import (
     GreenMatrix,
     GreenMatrixFileError,
@@ -62,9 +61,9 @@ def vehicle_green_for(
 
 
 def _check_npz(path: str) -> None:
-    if Path(path).is_file() and not zipfile.is_zipfile(path):
+    if Path(path).is_file() and not matrix_file.is_matrix_file(path):
         raise StartupError(
-            f"green_matrix_file {path} is not a Green matrix file (an .npz written by "
+            f"green_matrix_file {path} is not a Green matrix file (a file written by "
             "`wheelrail precompute`)"
         )
 
