@@ -130,7 +130,7 @@ def test_beyond_reach_and_bad_lags(table):
 
 
 def test_fft_transform_equals_filon_products():
-    # The FFT route of the Filon rule (1/(df dt) = 2500 here) against the weights.
+    # The Filon rule as one matrix (1/(df dt) = 2500 here: phases reduced exactly).
     f = impulse.frequency_grid(1000.0, 4.0)
     rng = np.random.default_rng(0)
     values = rng.standard_normal((3, f.size)) / (1.0 + f / 100.0)
@@ -138,7 +138,7 @@ def test_fft_transform_equals_filon_products():
     got = gt.filon_transform(f, values, 1e-4, 300)
     ref = impulse.inverse_fourier_cosine(f, values.T, t).T
     assert np.abs(got - ref).max() < 1e-12 * np.abs(ref).max()
-    # 1 / (df dt) not whole: the matrix products.
+    # 1 / (df dt) not whole: phases computed.
     got = gt.filon_transform(f, values, 0.7e-4, 300)
     ref = impulse.inverse_fourier_cosine(f, values.T, np.arange(300) * 0.7e-4).T
     assert np.abs(got - ref).max() < 1e-12 * np.abs(ref).max()
@@ -168,7 +168,8 @@ def test_cache_reuses_and_extends(track, tmp_path, monkeypatch):
     peak = np.abs(c.rail_nodes).max()
     np.testing.assert_allclose(d.rail_nodes[:, 1], c.rail_nodes[:, 2], rtol=0, atol=1e-12 * peak)
     # A damaged table file is recomputed, not trusted.
-    for path in tmp_path.glob("green-table-*.npz"):
+    for path in tmp_path.glob("table-*.wrgm"):
         path.write_bytes(b"garbage")
     e = gt.green_table(track, reach=1.5, cache_dir=tmp_path, **small)
     np.testing.assert_array_equal(e.rail_nodes, c.rail_nodes)
+    assert not list(tmp_path.glob("*.tmp"))  # written through cache.atomic_write

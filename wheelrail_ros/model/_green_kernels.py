@@ -190,3 +190,63 @@ def _sleeper_rows(table, nodes, weights, d, positions, offset, step, out):  # no
             x = positions[r]
             xs = math.floor(x / d + 0.5 + 1e-9) * d  # the nearest sleeper (ties: ahead)
             out[r, m] = _sleeper_entry(table, nodes, weights, d, xs, x - offset - step * m, m, lxi)
+
+
+# --------------------------------------------------------------------- the Filon matrix
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _filon_rows(omega, t, coef, n_fft, cos_table, sin_table, sub, upper, inv_diag, z, scale, out):  # noqa: ANN001, ANN202, E501
+    """Rows ``out[m]`` of the Filon matrix (:func:`~wheelrail_ros.model.impulse.filon_matrix`).
+
+    Per lag m: the real knot weights ``wf`` and curvature weights ``wm`` (``coef[m]``
+    holds ``a0, a1, b0, b1``, real and imaginary; the phase ``omega_k t_m`` is
+    ``2 pi (k m mod N) / N`` from the tables when ``n_fft = N > 0``, else computed);
+    then ``y = A^-T wm`` (the spline system: a tridiagonal T by its factors ``sub``,
+    ``upper``, ``inv_diag``, plus the not-a-knot corner by Sherman-Morrison with
+    ``z = T^-1 e_{n-3}``) and ``out[m] = (2/pi) (wf + scale D^T y)``.
+    """
+    n = omega.size
+    two_pi = 2.0 / math.pi
+    for m in prange(t.size):
+        a0r, a0i, a1r, a1i = coef[m, 0], coef[m, 1], coef[m, 2], coef[m, 3]
+        b0r, b0i, b1r, b1i = coef[m, 4], coef[m, 5], coef[m, 6], coef[m, 7]
+        wf = out[m]
+        wm = np.zeros(n)
+        for k in range(n):
+            wf[k] = 0.0
+        step = m % n_fft if n_fft > 0 else 0
+        j = 0
+        for k in range(n - 1):
+            if n_fft > 0:
+                c = cos_table[j]
+                s = sin_table[j]
+                j += step
+                if j >= n_fft:
+                    j -= n_fft
+            else:
+                c = math.cos(omega[k] * t[m])
+                s = math.sin(omega[k] * t[m])
+            wf[k] += c * a0r - s * a0i
+            wf[k + 1] += c * a1r - s * a1i
+            wm[k] += c * b0r - s * b0i
+            wm[k + 1] += c * b1r - s * b1i
+        # T y = wm: forward then back substitution (Thomas, factors precomputed).
+        wm[0] *= inv_diag[0]
+        for i in range(1, n):
+            wm[i] = (wm[i] - sub[i] * wm[i - 1]) * inv_diag[i]
+        for i in range(n - 2, -1, -1):
+            wm[i] -= upper[i] * wm[i + 1]
+        corner = wm[n - 1] / (1.0 + z[n - 1])
+        for i in range(n):
+            wm[i] -= corner * z[i]
+        # D^T y: row 0 of D is (-1, 1) (zero slope at 0), rows 1..n-2 (1, -2, 1), row n-1 0.
+        wf[0] -= scale * wm[0]
+        wf[1] += scale * wm[0]
+        for i in range(1, n - 1):
+            v = scale * wm[i]
+            wf[i - 1] += v
+            wf[i] -= 2.0 * v
+            wf[i + 1] += v
+        for k in range(n):
+            wf[k] *= two_pi

@@ -28,8 +28,9 @@ and interpolated by barycentric Lagrange interpolation:
 The receptances at the node pairs are exact (the periodic track,
 :func:`~wheelrail_ros.model.bay_pair.bay_pair_response`); their
 transform to time at every lag ``t_m = m dt`` is the Filon rule of
-:mod:`wheelrail_ros.model.impulse` taken exactly, by one real FFT per node pair
-when ``1 / (df dt)`` is a whole number (else by matrix products).
+:mod:`wheelrail_ros.model.impulse` taken exactly, as one matrix product of every
+node pair's receptance with the rule's weights
+(:func:`~wheelrail_ros.model.impulse.filon_matrix`, the spline folded in).
 
 API
 ---
@@ -58,8 +59,6 @@ import dataclasses
 import hashlib
 import json
 import math
-import os
-import tempfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -67,7 +66,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from .impulse import _moments, _second_derivatives, filon_weights, frequency_grid
+from . import cache, matrix_file
+from .impulse import filon_matrix, frequency_grid
 from .parameters import Track, parameter_hash, to_dict
 
 Real = npt.NDArray[np.float64]
@@ -75,8 +75,7 @@ Progress = Callable[[str, float], None]
 
 TABLE_FORMAT = "wheelrail_ros/green-table"
 RECEPTANCE_FORMAT = "wheelrail_ros/node-receptance"
-TABLE_VERSION = 1
-_FFT_MAX = 1 << 22  # longest FFT of the time transform; beyond it, matrix products
+TABLE_VERSION = 2
 
 
 def lobatto(n: int, length: float) -> Real:
@@ -145,70 +144,19 @@ def node_receptance(
 # --------------------------------------------------------------------- time transform
 
 
-def _fft_length(df_hz: float, dt: float, nf: int) -> int | None:
-    n = 1.0 / (df_hz * dt)
-    if abs(n - round(n)) > 1e-9 * n or round(n) < nf or round(n) > _FFT_MAX:
-        return None
-    return round(n)
-
-
 def filon_transform(frequency_hz: Real, values: Real, dt: float, n_lags: int) -> Real:
     """``(2/pi) int_0^Omega s cos(omega t_m) d omega`` at ``t_m = m dt``, m < n_lags.
 
     The Filon rule of :func:`~wheelrail_ros.model.impulse.inverse_fourier_cosine`
-    (cubic spline through ``values``), for rows of ``values`` (shape (..., nf)).
-    Its weights are ``exp(j omega_k t_m)`` times factors of m alone, so with
-    ``N = 1 / (df dt)`` whole the sum over k is a real FFT of length N.
+    (cubic spline through ``values``), for rows of ``values`` (shape (..., nf)), as
+    one matrix product with :func:`~wheelrail_ros.model.impulse.filon_matrix`.
 
     Returns
     -------
     ndarray, shape (..., n_lags)
     """
-    shape = values.shape[:-1]
-    flat = values.reshape(-1, values.shape[-1])
-    nf = flat.shape[1]
-    omega = 2.0 * np.pi * frequency_hz
-    h = omega[1] - omega[0]
-    t = np.arange(n_lags) * dt
-    out = np.empty((flat.shape[0], n_lags))
-    n_fft = _fft_length(frequency_hz[1] - frequency_hz[0], dt, nf)
-    if n_fft is not None:
-        phi = _moments(t * h)
-        a0, a1 = h * (phi[0] - phi[1]), h * phi[1]
-        b0 = h**3 / 6.0 * (-2.0 * phi[1] + 3.0 * phi[2] - phi[3])
-        b1 = h**3 / 6.0 * (phi[3] - phi[1])
-        back = np.exp(-1j * t * h)  # exp(j omega_{k-1} t) = exp(j omega_k t) exp(-j h t)
-        top = np.exp(1j * t * omega[-1])
-        m = np.arange(n_lags) % n_fft
-        conj = np.where(m > n_fft // 2, 1.0, -1.0)  # sign of Im of sum_k s_k exp(+j 2 pi k m / N)
-        m = np.where(m > n_fft // 2, n_fft - m, m)
-        contiguous = n_lags <= n_fft // 2 + 1  # then m = 0 .. n_lags - 1
-        # Re[w0 (F - top s_K) + w1 back (F - s_0)] = Re(c) Re F - Im(c) Im F - ..., c = w0 + w1 back
-        coef = []
-        for w0, w1 in ((a0, a1), (b0, b1)):
-            c = w0 + w1 * back
-            coef.append((c.real, -conj * c.imag, (w0 * top).real, (w1 * back).real))
-        import scipy.fft
-
-        for lo in range(0, flat.shape[0], 128):
-            f = flat[lo : lo + 128]
-            curv = _second_derivatives(omega, f.T, even=True).T
-            acc = np.zeros((f.shape[0], n_lags))
-            tmp = np.empty_like(acc)
-            for sig, (cr, ci, c_top, c_zero) in zip((f, curv), coef, strict=True):
-                spec = scipy.fft.rfft(sig, n=n_fft, axis=1, workers=-1)
-                spec = spec[:, :n_lags] if contiguous else spec[:, m]
-                acc += np.multiply(cr, spec.real, out=tmp)
-                acc += np.multiply(ci, spec.imag, out=tmp)
-                acc -= np.multiply(c_top, sig[:, -1:], out=tmp)
-                acc -= np.multiply(c_zero, sig[:, :1], out=tmp)
-            out[lo : lo + 128] = (2.0 / np.pi) * acc
-    else:
-        curv = _second_derivatives(omega, flat.T, even=True)
-        for lo in range(0, n_lags, 512):
-            wf, wm = filon_weights(frequency_hz, t[lo : lo + 512])
-            out[:, lo : lo + 512] = (2.0 / np.pi) * (wf.real @ flat.T + wm.real @ curv).T
-    return out.reshape(shape + (n_lags,))
+    weights = filon_matrix(frequency_hz, dt, n_lags)
+    return values @ weights.T
 
 
 # --------------------------------------------------------------------- the table
@@ -411,15 +359,17 @@ def _to_table(
     report = progress or (lambda stage, fraction: None)
     f = frequency_grid(fmax_hz, df_hz)
     report("time transform", 0.0)
+    weights = filon_matrix(f, dt, n_lags)  # (n_lags, nf): the transform is one product
     rail = np.empty((rail_f.shape[0], n_lags, nodes, nodes))
     for p in range(rail_f.shape[0]):
-        g = filon_transform(f, rail_f[p].reshape(nodes * nodes, -1), dt, n_lags)
-        rail[p] = g.T.reshape(n_lags, nodes, nodes)
+        np.matmul(weights, rail_f[p].reshape(nodes * nodes, -1).T,
+                  out=rail[p].reshape(n_lags, nodes * nodes))  # fmt: skip
         report("time transform", (p + 1) / (rail_f.shape[0] + 1))
-    sleeper = np.moveaxis(filon_transform(f, sleeper_f, dt, n_lags), -1, 1)
+    sleeper = np.empty((sleeper_f.shape[0], n_lags, nodes))
+    for q in range(sleeper_f.shape[0]):
+        np.matmul(weights, sleeper_f[q].T, out=sleeper[q])
     report("time transform", 1.0)
-    return GreenTable(track, float(dt), float(fmax_hz), float(df_hz), int(nodes), rail,
-                      np.ascontiguousarray(sleeper))  # fmt: skip
+    return GreenTable(track, float(dt), float(fmax_hz), float(df_hz), int(nodes), rail, sleeper)
 
 
 # --------------------------------------------------------------------- cache
@@ -431,16 +381,11 @@ def _key(kind: str, **fields: Any) -> tuple[str, dict]:
     return hashlib.sha256(text.encode()).hexdigest()[:20], meta
 
 
+_LAYOUT_KEYS = ("arrays", "content_sha256", "file_size")
+
+
 def _save(path: Path, meta: dict, arrays: dict[str, Real]) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    os.close(fd)
-    try:
-        with open(tmp, "wb") as fh:
-            np.savez(fh, metadata_json=np.array(json.dumps(meta, sort_keys=True)), **arrays)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    matrix_file.write_v2(path, meta, arrays)
 
 
 def _load(path: Path, meta: dict, names: tuple[str, ...]) -> dict[str, Real] | None:
@@ -448,12 +393,17 @@ def _load(path: Path, meta: dict, names: tuple[str, ...]) -> dict[str, Real] | N
     if not path.is_file():
         return None
     try:
-        with np.load(path, allow_pickle=False) as npz:
-            if json.loads(str(npz["metadata_json"])) != meta:
-                return None
-            return {name: npz[name] for name in names}
-    except (OSError, ValueError, KeyError, EOFError):
+        stored, arrays = matrix_file.read_v2(path, what="Green table cache file",
+                                             format_name=meta["format"], versions=(TABLE_VERSION,),
+                                             recompute="")  # fmt: skip
+    except matrix_file.MatrixFileError as exc:
+        cache.logger.warning("recomputing %s: %s", path, exc)
         return None
+    if {k: v for k, v in stored.items() if k not in _LAYOUT_KEYS} != meta:
+        return None
+    if not set(names) <= set(arrays):
+        return None
+    return {name: arrays[name] for name in names}
 
 
 def green_table(
@@ -469,9 +419,11 @@ def green_table(
 ) -> GreenTable:
     """Return the :class:`GreenTable`, from the cache or computed into it.
 
-    Two cache files: the receptances at the node pairs (``node-receptance-*.npz``,
+    Two cache files: the receptances at the node pairs (``node-receptance-*.wrgm``,
     per track, band and nodes: they do not depend on dt or the speed) and the time
-    table (``green-table-*.npz``, per those and dt, memory). Each holds bay pairs
+    table (``table-*.wrgm``, per those and dt, memory), both in the checked,
+    mapped container of :mod:`~wheelrail_ros.model.matrix_file` written through
+    :func:`~wheelrail_ros.model.cache.atomic_write`. Each holds bay pairs
     0..P; a larger ``reach`` extends both by the missing bay pairs only.
     ``cache_dir`` defaults to :func:`~wheelrail_ros.model.green_matrix.default_cache_dir`.
     """
@@ -489,13 +441,13 @@ def green_table(
         "nodes": int(nodes),
     }
     key_t, meta_t = _key(TABLE_FORMAT, **band, dt=float(dt), n_lags=n_lags)
-    path_t = directory / f"green-table-{key_t}.npz"
+    path_t = directory / f"table-{key_t}.wrgm"
     cached = _load(path_t, meta_t, ("rail", "sleeper"))
     if cached is not None and cached["rail"].shape[0] > last:
         return GreenTable(track, float(dt), float(fmax_hz), float(df_hz), int(nodes),
                           cached["rail"], cached["sleeper"])  # fmt: skip
     key_r, meta_r = _key(RECEPTANCE_FORMAT, **band)
-    path_r = directory / f"node-receptance-{key_r}.npz"
+    path_r = directory / f"node-receptance-{key_r}.wrgm"
     rec = _load(path_r, meta_r, ("rail", "sleeper"))
     have = 0 if rec is None else rec["rail"].shape[0]
     if have <= last:

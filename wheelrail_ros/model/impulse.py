@@ -98,6 +98,75 @@ def filon_weights(
     return wf, wm
 
 
+def filon_matrix(frequency_hz: Real, dt: float, n_lags: int) -> Real:
+    """Return the cosine Filon rule of :func:`inverse_fourier_cosine` at ``t_m = m dt``.
+
+    ``inverse_fourier_cosine(f, values, t)[m] == filon_matrix(f, dt, n_lags)[m] @ values``
+    (to round-off): the knot weights ``Re Wf`` plus the curvature weights ``Re Wm``
+    folded through the spline's linear map ``M = A^-1 (6/h^2) D f`` (zero slope at 0,
+    not-a-knot at the top), one solve with ``A^T`` per lag. The transform of many
+    receptances is then a single matrix product. When ``N = 1 / (df dt)`` is a whole
+    number the phases ``omega_k t_m = 2 pi (k m mod N) / N`` are reduced exactly.
+
+    Returns
+    -------
+    ndarray, shape (n_lags, nf)
+        Weights in rad/s: ``values`` in m/N give m/(N s).
+    """
+    from ._green_kernels import _filon_rows
+
+    omega = 2.0 * np.pi * np.asarray(frequency_hz, dtype=float)
+    n = omega.size
+    h = omega[1] - omega[0]
+    t = np.arange(n_lags) * dt
+    phi = _moments(t * h)
+    a0, a1 = h * (phi[0] - phi[1]), h * phi[1]
+    b0 = h**3 / 6.0 * (-2.0 * phi[1] + 3.0 * phi[2] - phi[3])
+    b1 = h**3 / 6.0 * (phi[3] - phi[1])
+    coef = np.stack([a0.real, a0.imag, a1.real, a1.imag, b0.real, b0.imag, b1.real, b1.imag], 1)
+    n_fft = 1.0 / ((frequency_hz[1] - frequency_hz[0]) * dt)
+    whole = abs(n_fft - round(n_fft)) <= 1e-9 * n_fft and round(n_fft) <= 1 << 22
+    n_fft = round(n_fft) if whole else 0
+    angle = 2.0 * np.pi * np.arange(max(n_fft, 1)) / max(n_fft, 1)
+    sub, upper, inv_diag, z = _spline_system(n)
+    out = np.empty((n_lags, n))
+    _filon_rows(omega, t, np.ascontiguousarray(coef), n_fft, np.cos(angle), np.sin(angle),
+                sub, upper, inv_diag, z, 6.0 / h**2, out)  # fmt: skip
+    return out
+
+
+def _spline_system(n: int) -> tuple[Real, Real, Real, Real]:
+    """Factors of ``A^T`` for the knot second derivatives ``A M = (6/h^2) D f``.
+
+    Rows of A: ``2 M_0 + M_1`` (zero slope at 0), ``M_{i-1} + 4 M_i + M_{i+1}``,
+    and not-a-knot at the top, ``M_{n-3} - 2 M_{n-2} + M_{n-1} = 0``. ``A^T`` is a
+    tridiagonal T plus the corner ``(n-3, n-1)``; returns T's Thomas factors
+    (sub-diagonal, reduced super-diagonal, inverse pivots) and ``z = T^-1 e_{n-3}``.
+    """
+    sub = np.ones(n)  # T[i, i-1] = A[i-1, i]
+    sub[0] = 0.0
+    diag = np.full(n, 4.0)
+    diag[0], diag[-1] = 2.0, 1.0
+    sup = np.ones(n)  # T[i, i+1] = A[i+1, i]
+    sup[n - 2], sup[n - 1] = -2.0, 0.0
+    upper = np.empty(n)
+    inv_diag = np.empty(n)
+    pivot = diag[0]
+    for i in range(n):
+        if i:
+            pivot = diag[i] - sub[i] * upper[i - 1]
+        inv_diag[i] = 1.0 / pivot
+        upper[i] = sup[i] * inv_diag[i]
+    z = np.zeros(n)
+    z[n - 3] = 1.0
+    z[0] *= inv_diag[0]
+    for i in range(1, n):
+        z[i] = (z[i] - sub[i] * z[i - 1]) * inv_diag[i]
+    for i in range(n - 2, -1, -1):
+        z[i] -= upper[i] * z[i + 1]
+    return sub, upper, inv_diag, z
+
+
 def _second_derivatives(omega: Real, values: Real, even: bool) -> Real:
     """Knot second derivatives of the interpolating cubic spline along axis 0.
 
