@@ -174,7 +174,8 @@ def test_memory_matters_for_statics(track, cheap):
     def trap(m):
         return CHEAP.dt * (m.rail.sum(axis=1) - 0.5 * (m.rail[:, 0] + m.rail[:, -1]))
 
-    np.testing.assert_array_equal(long.rail[:, : cheap.n_lags], cheap.rail)
+    peak = np.abs(cheap.rail).max()  # the same lags, to round-off (BLAS blocks by shape)
+    np.testing.assert_allclose(long.rail[:, : cheap.n_lags], cheap.rail, rtol=0, atol=1e-13 * peak)
     assert np.abs(trap(long) / static - 1).max() < 5e-3
     assert np.abs(trap(cheap) / static - 1).max() > 1e-2
 

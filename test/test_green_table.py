@@ -95,7 +95,7 @@ def test_rail_matrix_is_structured_rail(track, table):
     m = table.rail_matrix(pos, 0.25, 17.0, n_lags=41)
     lag = np.arange(41)
     ref = table.rail(pos[:, None], pos[:, None] - 0.25 - 17.0 * lag * 1e-4, lag[None, :])
-    np.testing.assert_array_equal(m, ref)
+    np.testing.assert_allclose(m, ref, rtol=0, atol=1e-14 * np.abs(ref).max())
     direct = _direct(track, pos[3], pos[3] - 0.25 - 17.0 * lag * 1e-4, lag)
     assert np.abs(m[3] - direct).max() < 2e-5 * np.abs(table.rail_nodes).max()
     # The source ahead of the response point: reciprocity gives the same as swapping.

@@ -603,7 +603,7 @@ def test_cache_messages_say_hit_miss_or_why_recomputed(executable, tmp_path):
     assert code == 0 and "computing" in text and "cache hit" not in text, text
     code, text = _run_until_ready(executable, env, *params)
     assert code == 0 and "cache hit" in text and "computing" not in text, text
-    (entry,) = [f for f in (tmp_path / "cache").glob("*.npz") if str(f) in text]
+    (entry,) = [f for f in (tmp_path / "cache").glob("*.wrgm") if str(f) in text]
     entry.write_bytes(entry.read_bytes()[:1000])  # truncated
     code, text = _run_until_ready(executable, env, *params)
     assert code == 0 and f"recomputing {entry}" in text, text

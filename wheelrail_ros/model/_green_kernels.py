@@ -37,18 +37,23 @@ _SNAP = 1e-12  # relative round-off of a position at a sleeper
 def _basis(x: float, nodes: Real, weights: Real, out: Real) -> None:
     """Barycentric Lagrange basis at x for the nodes (Chebyshev-Lobatto weights)."""
     n = nodes.size
-    for a in range(n):
+    hit = -1
+    for a in range(n):  # no early exit: the loop vectorises
         if x == nodes[a]:
-            for b in range(n):
-                out[b] = 0.0
-            out[a] = 1.0
-            return
+            hit = a
+    if hit >= 0:
+        for b in range(n):
+            out[b] = 0.0
+        out[hit] = 1.0
+        return
     total = 0.0
     for a in range(n):
-        out[a] = weights[a] / (x - nodes[a])
-        total += out[a]
+        v = weights[a] / (x - nodes[a])
+        out[a] = v
+        total += v
+    inv = 1.0 / total
     for a in range(n):
-        out[a] /= total
+        out[a] *= inv
 
 
 @njit(cache=True, nogil=True)
@@ -114,7 +119,7 @@ def _rail_entry(
     return _bilinear(table, p, m, lx, lxi, u)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, fastmath=_FAST)
 def _sleeper_entry(
     table: Real, nodes: Real, weights: Real, d: float, xs: float, xi: float, m: int,
     lxi: Real,
@@ -128,9 +133,10 @@ def _sleeper_entry(
     if q > table.shape[0]:
         return math.nan
     _basis(min(max(u, 0.0), d), nodes, weights, lxi)
+    row = table[q - 1, m]
     total = 0.0
     for b in range(nodes.size):
-        total += table[q - 1, m, b] * lxi[b]
+        total += row[b] * lxi[b]
     return total
 
 
@@ -152,47 +158,177 @@ def _sleeper_points(table, nodes, weights, d, xs, xi, lag, out):  # noqa: ANN001
         out[e] = _sleeper_entry(table, nodes, weights, d, xs[e], xi[e], lag[e], lxi)
 
 
-@njit(cache=True, nogil=True, parallel=True)
-def _rail_rows(table, nodes, weights, d, positions, offset, step, out):  # noqa: ANN001, ANN202
+@njit(cache=True, nogil=True, parallel=True, fastmath=_FAST)
+def _rail_rows(table, nodes, weights, d, positions, offset, step, grid, out):  # noqa: ANN001, ANN202
+    """``out[r, m] = g_w(x_r, x_r - offset - step m, m dt)`` from the node table.
+
+    Per lag m, every entry is a bilinear form ``l_resp . table[p, m] . l_load`` in
+    which one side is the row's own basis (its position in the bay: the response
+    for a load behind, the load for a load ahead by reciprocity). For a run of
+    rows with the same pair and side, ``table[p, m]`` times the rows' bases is
+    one loop over the rows (it vectorises); each entry then needs only its other
+    basis (the load's offset in its bay, or the triangle coordinate) and a dot
+    product. With ``grid`` (rows ``step`` apart) the load of entry (r, m) is the
+    load of (r - 1, m - 1): its basis is reused when the offsets agree. Loads
+    ahead in the same bay take the pointwise route.
+    """
     n = nodes.size
     n_rows, n_lags = out.shape
-    # Each row's own basis, for the loads behind it (the usual case).
-    row_lx = np.empty((n_rows, n))
+    row_basis = np.empty((n, n_rows))  # row r's basis, transposed: runs of rows are contiguous
+    tmp = np.empty(n)
     for r in range(n_rows):
         x0, _, _ = _reduce(positions[r], positions[r], d)
-        _basis(x0, nodes, weights, row_lx[r])
-    # Lag outermost: the node table of one lag (2 KB) serves every row.
-    for m in prange(n_lags):
-        lx = np.empty(n)
-        lxi = np.empty(n)
-        u = np.empty(n)
-        for r in range(n_rows):
-            x = positions[r]
-            xi = x - offset - step * m
-            if xi > x:
-                out[r, m] = _rail_entry(table, nodes, weights, d, x, xi, m, lx, lxi, u)
-                continue
+        _basis(x0, nodes, weights, tmp)
+        for a in range(n):
+            row_basis[a, r] = tmp[a]
+    n_chunks = min(n_lags, 64)  # scratch per chunk of lags, not per lag (large mallocs are mmaps)
+    for chunk in prange(n_chunks):
+        kind = np.empty((2, n_rows), dtype=np.int64)  # 2 p + side; -1 pointwise, -2 beyond
+        load = np.empty((2, n_rows))  # the load's offset in its bay (-1: triangle)
+        other = np.empty((2, n, n_rows))  # the entries' other bases, transposed
+        u = np.empty((n, n_rows))
+        acc = np.empty(n_rows)
+        lo = chunk * n_lags // n_chunks
+        for m in range(lo, (chunk + 1) * n_lags // n_chunks):
+            now = m % 2
+            _rail_classify(table, nodes, weights, d, positions, offset, step, m,
+                           grid and m > lo, kind[now], load[now], other[now],
+                           kind[1 - now], load[1 - now], other[1 - now])  # fmt: skip
+            _rail_column(table, nodes, weights, d, positions, offset, step, m, row_basis,
+                         kind[now], other[now], u, acc, out)  # fmt: skip
+
+
+@njit(cache=True, nogil=True, fastmath=_FAST)
+def _rail_classify(table, nodes, weights, d, positions, offset, step, m, reuse, kind, load,  # noqa: ANN001, ANN202, E501
+                   other, kind_prev, load_prev, other_prev):  # fmt: skip
+    """Pair, side and the other basis of every entry of column m (see :func:`_rail_rows`)."""
+    n = nodes.size
+    n_pairs = table.shape[0]
+    tmp = np.empty(n)
+    for r in range(positions.size):
+        x = positions[r]
+        xi = x - offset - step * m
+        if xi > x:  # reciprocity: the response point is the load's, ahead
+            x0, _, p = _reduce(xi, x, d)
+            kind[r] = -2 if p >= n_pairs else (-1 if p == 0 else 2 * p + 1)
+            offset_in_bay = x0
+        else:
             x0, xi0, p = _reduce(x, xi, d)
-            if p >= table.shape[0]:
-                out[r, m] = math.nan
-                continue
-            _xi_basis(x0, xi0, p, nodes, weights, d, lxi)
-            out[r, m] = _bilinear(table, p, m, row_lx[r], lxi, u)
+            kind[r] = -2 if p >= n_pairs else 2 * p
+            offset_in_bay = -1.0 if p == 0 else xi0  # the triangle's basis is not a load's
+        load[r] = offset_in_bay if kind[r] >= 0 else -1.0
+        if kind[r] < 0:
+            continue
+        if (reuse and r > 0 and load[r] >= 0.0 and load_prev[r - 1] >= 0.0
+                and abs(load[r] - load_prev[r - 1]) <= 1e-12 * d):  # fmt: skip
+            for c in range(n):
+                other[c, r] = other_prev[c, r - 1]
+            continue
+        if kind[r] % 2 == 1:
+            _basis(x0, nodes, weights, tmp)
+        else:
+            _xi_basis(x0, xi0, p, nodes, weights, d, tmp)
+        for c in range(n):
+            other[c, r] = tmp[c]
 
 
-@njit(cache=True, nogil=True, parallel=True)
-def _sleeper_rows(table, nodes, weights, d, positions, offset, step, out):  # noqa: ANN001, ANN202
+@njit(cache=True, nogil=True, fastmath=_FAST)
+def _rail_column(table, nodes, weights, d, positions, offset, step, m, row_basis, kind, other,  # noqa: ANN001, ANN202, E501
+                 u, acc, out):  # fmt: skip
+    """Column m of :func:`_rail_rows`, from the entries' kinds and bases."""
+    n = nodes.size
+    n_rows = positions.size
+    lx = np.empty(n)
+    lxi = np.empty(n)
+    v = np.empty(n)
+    r = 0
+    while r < n_rows:
+        k = kind[r]
+        end = r + 1
+        while end < n_rows and kind[end] == k:
+            end += 1
+        count = end - r  # loops from 0 over row slices: they vectorise (no index wraparound)
+        if k >= 0:
+            tm = table[k // 2, m]
+            for c in range(n):
+                dst = u[c, r:end]
+                for i in range(count):
+                    dst[i] = 0.0
+            if k % 2 == 0:  # the row is the response: sum over a
+                for a in range(n):
+                    src = row_basis[a, r:end]
+                    for b in range(n):
+                        t = tm[a, b]
+                        dst = u[b, r:end]
+                        for i in range(count):
+                            dst[i] += t * src[i]
+            else:  # the row is the load: sum over b
+                for a in range(n):
+                    dst = u[a, r:end]
+                    for b in range(n):
+                        t = tm[a, b]
+                        src = row_basis[b, r:end]
+                        for i in range(count):
+                            dst[i] += t * src[i]
+            total = acc[r:end]
+            for i in range(count):
+                total[i] = 0.0
+            for c in range(n):
+                uc = u[c, r:end]
+                oc = other[c, r:end]
+                for i in range(count):
+                    total[i] += uc[i] * oc[i]
+            for i in range(count):
+                out[r + i, m] = total[i]
+        elif k == -2:
+            for i in range(r, end):
+                out[i, m] = math.nan
+        else:
+            for i in range(r, end):
+                x = positions[i]
+                out[i, m] = _rail_entry(table, nodes, weights, d, x, x - offset - step * m,
+                                        m, lx, lxi, v)  # fmt: skip
+        r = end
+
+
+@njit(cache=True, nogil=True, parallel=True, fastmath=_FAST)
+def _sleeper_rows(table, nodes, weights, d, positions, offset, step, grid, out):  # noqa: ANN001, ANN202
+    """Fill the nearest sleeper's rows (ties: the one ahead); load bases reused as in rail."""
     n = nodes.size
     n_rows, n_lags = out.shape
-    for m in prange(n_lags):
-        lxi = np.empty(n)
-        for r in range(n_rows):
-            x = positions[r]
-            xs = math.floor(x / d + 0.5 + 1e-9) * d  # the nearest sleeper (ties: ahead)
-            out[r, m] = _sleeper_entry(table, nodes, weights, d, xs, x - offset - step * m, m, lxi)
-
-
-# --------------------------------------------------------------------- the Filon matrix
+    n_chunks = min(n_lags, 64)
+    for chunk in prange(n_chunks):
+        basis = np.empty((2, n_rows, n))
+        load = np.empty((2, n_rows))
+        lo = chunk * n_lags // n_chunks
+        for m in range(lo, (chunk + 1) * n_lags // n_chunks):
+            now = m % 2
+            for r in range(n_rows):
+                x = positions[r]
+                xs = math.floor(x / d + 0.5 + 1e-9) * d  # the nearest sleeper (ties: ahead)
+                y = x - offset - step * m - xs
+                if y > 0.0:  # mirror: the track is symmetric about a sleeper
+                    y = -y
+                q = max(1, math.ceil(-y / d - _SNAP))
+                if q > table.shape[0]:
+                    out[r, m] = math.nan
+                    load[now, r] = -1.0
+                    continue
+                u = min(max(y + q * d, 0.0), d)
+                load[now, r] = u
+                lxi = basis[now, r]
+                prev = load[1 - now, r - 1] if r > 0 else -1.0
+                if grid and m > lo and r > 0 and prev >= 0.0 and abs(u - prev) <= 1e-12 * d:
+                    old = basis[1 - now, r - 1]
+                    for b in range(n):
+                        lxi[b] = old[b]
+                else:
+                    _basis(u, nodes, weights, lxi)
+                row = table[q - 1, m]
+                total = 0.0
+                for b in range(n):
+                    total += row[b] * lxi[b]
+                out[r, m] = total
 
 
 @njit(cache=True, nogil=True, parallel=True)

@@ -51,11 +51,33 @@ def _closed_amplitudes(
     e = np.exp(-mu[:, None, :] * xi0[None, :, None])
     a = np.einsum("fij,fnj->fni", self._amp_kernel, e)
     if self._dense.size:
-        if getattr(self, "_dense_solver", None) is None:
-            self._dense_solver = PeriodicTrack(self.track, self.frequency_hz[self._dense])
-        right, left = self._dense_solver._amplitudes(xi0)
+        right, left = _dense(self)._amplitudes(xi0)
         a[self._dense] = np.concatenate([right, left], axis=2)
     return a[..., :3], a[..., 3:]
+
+
+def _dense(self: PeriodicTrack) -> PeriodicTrack:
+    """Return a solver for the frequencies below 1 Hz (no eigen-decomposition there)."""
+    if getattr(self, "_dense_solver", None) is None:
+        self._dense_solver = PeriodicTrack(self.track, self.frequency_hz[self._dense])
+    return self._dense_solver
+
+
+def _observed_propagator(self: PeriodicTrack, observe: Complex, lengths: npt.NDArray) -> Complex:
+    """``observe @ exp(A L)`` for every length: (nf, nL, 6), one row of each propagator.
+
+    ``observe (V diag(exp(mu L)) V^-1)``, so only the observed row is formed; the
+    frequencies below 1 Hz take :meth:`PeriodicTrack._propagator` of a sub-solver.
+    """
+    if self._eig is None:
+        self._propagator(np.zeros(1))
+    mu, vec, inv = self._eig
+    seen = np.einsum("fi,fij->fj", observe, vec)
+    row = (seen[:, None, :] * np.exp(mu[:, None, :] * lengths[None, :, None])) @ inv
+    if self._dense.size:
+        full = _dense(self)._propagator(lengths)
+        row[self._dense] = np.einsum("fi,fpij->fpj", observe[self._dense], full)
+    return row
 
 
 @single_threaded
@@ -116,8 +138,7 @@ def bay_pair_response(
         observe[:, _Q_INDEX] = self.T[:, 1, :]
     else:
         observe[:, 2] = 1.0  # w in the state (u, N, w, theta, M, Q)
-    prop = self._propagator(np.concatenate([x0, x0 - d]))
-    row = np.einsum("fi,fpij->fpj", observe, prop)  # (nf, 2 nx, 6)
+    row = _observed_propagator(self, observe, np.concatenate([x0, x0 - d]))  # (nf, 2 nx, 6)
     back = (np.eye(6) - self._support_jump) @ self._vec_right
     far = row[:, :nx] @ self._vec_right  # (nf, nx, 3)
     near = row[:, nx:] @ back

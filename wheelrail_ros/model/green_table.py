@@ -290,8 +290,12 @@ class GreenTable:
             raise ValueError(f"n_lags must be in 1 .. {self.n_lags}, got {n_lags}")
         out = np.empty((positions.size, n_lags))
         nodes, weights = self._setup()
-        kernel(table, nodes, weights, self.spacing, positions, float(source_offset),
-               float(speed) * self.dt, out)  # fmt: skip
+        step = float(speed) * self.dt
+        args = (table, nodes, weights, self.spacing, positions, float(source_offset), step)
+        # Rows one step apart: entry (r, m) has the load of (r - 1, m - 1).
+        gaps = np.diff(positions)
+        grid = bool(step > 0.0 and np.all(np.abs(gaps - step) <= 1e-9 * step))
+        kernel(*args, grid, out)
         far = abs(source_offset) + abs(speed) * (n_lags - 1) * self.dt + self.spacing
         return self._check(out, np.full(out.shape, far))
 
