@@ -1,222 +1,299 @@
-"""Benchmark and convergence study of the track Green matrix (not a test).
+"""Issue-15 figures of the Green matrix and its file, against a baseline tree (not a test).
 
-Part 1, cost: ``compute_green_matrix`` for the default settings (UIC60, 24 m/s,
-dt 25 us, memory 0.1 s, band limit 2872 Hz, df 2 Hz, 16 nodes: 1000 x 4001),
-best of ``--repeats`` (2); the process's peak RSS (``ru_maxrss``) before and
-after; optionally the tracemalloc peak of one more run (``--tracemalloc``,
-slower); the size of the saved .npz and its load time (best of 5).
+Each figure is measured in fresh child processes, for this tree and (with
+``--baseline DIR``, a checkout of the code to compare with, e.g. a ``git worktree``
+of main before a change) for the baseline in the same run, alternating:
 
-Part 2, convergence, printed as tables:
+* ``cold``: ``compute_green_matrix`` for the default settings (UIC60, 24 m/s,
+  25 us, 0.1 s, 2872 Hz, df 2 Hz, 16 nodes: 1000 x 4001), numba kernels warmed
+  on a tiny table first; wall and CPU time and the stages (receptance at the
+  node pairs, time transform, rail and sleeper assembly);
+* ``new speed`` (30 m/s) and ``new dt`` (20 us) with the first matrix's table
+  cached (``cached_green_matrix`` into a fresh cache, then the new one, timed);
+* ``precompute RSS``: peak RSS of ``wheelrail precompute -o FILE`` (default);
+* ``load``: ``load_green_matrix`` of the default file, in-process (best of 5,
+  after one load that verifies and records the checksum), and a whole process
+  that imports the package and loads the file (best of 3);
+* ``accuracy``: the largest difference of the rail and sleeper matrices from the
+  baseline's, relative to their peaks.
 
-* nodes 8/10/12/16 at the default settings: max error against directly
-  computed ``real_green_function`` at ``--entries`` (40) random entries,
-  relative to the peak of row 0 (the drive point above a sleeper);
-* df 8/4/2/1 Hz on a smaller matrix (dt 0.1 ms: N_g = 250, memory 0.1 s,
-  band limit 2872 Hz, 16 nodes): max |G(df) - G(1 Hz)| over the whole matrix,
-  relative to the peak;
-* band limit 2000/2872/4000 Hz (dt 25 us, memory 5 ms, df 2 Hz, 16 nodes): the
-  drive-point entries at lags 0..5 of rows 0 (above a sleeper) and N_g/2 (mid
-  span), which grow with the band limit (the Timoshenko jump at t = 0+).
+Bounds printed beside a missed target: the matrix products' flops against this
+machine's dgemm rate (measured here), and what is left (Python, kernels).
 
-Part 3, compressibility of the default rail matrix: ``np.savez_compressed``
-size, and the singular values: the rank needed for a relative Frobenius error
-of 1e-3, 1e-4, 1e-6, with the largest entry error of that truncated SVD
-relative to the matrix's peak and the size of its factors.
+Output: the lines as it goes, then a markdown table ``| figure | target | baseline |
+this tree | met? | bound / note |`` with the load average; ``--json FILE`` also
+writes the rows as a JSON list of objects with the keys ``figure``, ``target``,
+``target_value``, ``unit``, ``baseline``, ``measured``, ``met``, ``note`` (numbers in
+s or GB; ``baseline`` null without ``--baseline``), for ``bench/run_all.py``.
+Child processes run with OPENBLAS_CORETYPE / OPENBLAS_L2_SIZE unset.
 
-Run against the source tree (about 2-3 minutes on 2 cores)::
+``--convergence`` adds the earlier study (nodes, df, band limit; minutes).
 
-    PYTHONPATH=. python bench/bench_green_matrix.py
+Run against the installed package (``./scripts/test.sh`` installs it)::
+
+    git worktree add /tmp/base <commit>
+    .venv/bin/python bench/bench_green_matrix.py --baseline /tmp/base [--json out.json]
 """
 
 from __future__ import annotations
 
 import argparse
-import dataclasses
+import json
 import os
-import platform
-import resource
+import subprocess
 import sys
 import tempfile
+import textwrap
 import time
-import tracemalloc
 from pathlib import Path
 
+_WARM = """
+from wheelrail_ros.model import green_matrix as gm, green_table as gt, parameters
+track = parameters.preset("uic60").track
+tiny = gt.compute_green_table(track, 1e-4, 0.002, 1000.0, 4.0, 6, 0.6)
+tiny.rail_matrix([0.0, 0.0024], 0.0, 24.0); tiny.sleeper_matrix([0.0, 0.0024], 0.0, 24.0)
+"""
+
+_COLD = _WARM + """
+import json, resource, sys, time
+stages, last = {}, [time.perf_counter(), "start"]
+def progress(stage, fraction):
+    if stage != last[1]:
+        now = time.perf_counter()
+        stages[last[1]] = stages.get(last[1], 0.0) + now - last[0]
+        last[:] = [now, stage]
+s = gm.GreenMatrixSettings()
+w, c = time.perf_counter(), time.process_time()
+m = gm.compute_green_matrix(track, s, progress)
+wall, cpu = time.perf_counter() - w, time.process_time() - c
+stages[last[1]] = stages.get(last[1], 0.0) + time.perf_counter() - last[0]
 import numpy as np
-import scipy
+np.save(sys.argv[1] + ".rail.npy", m.rail); np.save(sys.argv[1] + ".sleeper.npy", m.sleeper)
+print(json.dumps({"wall": wall, "cpu": cpu, "stages": stages}))
+"""
 
+_NEW = _WARM + """
+import json, sys, time
+cache = sys.argv[1]
+gm.cached_green_matrix(track, gm.GreenMatrixSettings(), cache)
+out = {}
+for name, s in (("speed", gm.GreenMatrixSettings(speed=30.0)),
+                ("dt", gm.GreenMatrixSettings(dt=20e-6))):
+    w = time.perf_counter()
+    gm.cached_green_matrix(track, s, cache)
+    out[name] = time.perf_counter() - w
+print(json.dumps(out))
+"""
+
+_LOAD = """
+import json, sys, time
 from wheelrail_ros.model import green_matrix as gm
-from wheelrail_ros.model import impulse, parameters
+gm.load_green_matrix(sys.argv[1])  # verifies (and, v2, records) the checksum
+best = 1e9
+for _ in range(5):
+    w = time.perf_counter()
+    gm.load_green_matrix(sys.argv[1])
+    best = min(best, time.perf_counter() - w)
+print(json.dumps({"load": best}))
+"""
+
+_PROCESS = """
+import sys
+from wheelrail_ros.model import green_matrix as gm
+m = gm.load_green_matrix(sys.argv[1])
+float(m.rail[0, 0])
+"""
+
+_PRECOMPUTE = """
+import sys
+from wheelrail_ros.cli import main
+sys.exit(main(["precompute", "-q", "-o", sys.argv[1]]))
+"""
+
+_GEMM = """
+import json, time, numpy as np
+a, b = np.random.rand(1280, 1437), np.random.rand(1437, 4001)
+best = min((lambda w: (a @ b, time.perf_counter() - w)[1])(time.perf_counter()) for _ in range(3))
+print(json.dumps({"gflops": 2 * a.shape[0] * a.shape[1] * b.shape[1] / best / 1e9}))
+"""
 
 
-def _rss_mb() -> float:
-    kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss  # kB on Linux, bytes on macOS
-    return kb / 1024.0 if sys.platform != "darwin" else kb / 2**20
+def _env(tree: Path | None, cache: Path) -> dict[str, str]:
+    drop = ("OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE", "PYTHONPATH")
+    env = {k: v for k, v in os.environ.items() if k not in drop}
+    env["WHEELRAIL_CACHE_DIR"] = str(cache)
+    if tree is not None:
+        env["PYTHONPATH"] = str(tree)
+    return env
 
 
-def _best(fn, repeats: int) -> tuple[float, object]:
-    best, out = float("inf"), None
-    for _ in range(repeats):
-        start = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - start)
-    return best, out
+def _run(code: str, args: list[str], env: dict[str, str]) -> tuple[dict, float]:
+    """Run a snippet in a child; return (its last JSON line or {}, wall s)."""
+    start = time.perf_counter()
+    proc = subprocess.run(
+        [sys.executable, "-c", textwrap.dedent(code), *args], env=env, capture_output=True,
+        text=True, check=False, cwd=tempfile.gettempdir(),
+    )  # fmt: skip
+    wall = time.perf_counter() - start
+    if proc.returncode != 0:
+        raise SystemExit(f"child failed ({proc.returncode}):\n{proc.stderr[-3000:]}")
+    lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("{")]
+    return (json.loads(lines[-1]) if lines else {}), wall
 
 
-def _direct(track, settings, i, j) -> np.ndarray:
-    v, dt = settings.speed, settings.dt
-    x = i * v * dt
-    g = impulse.real_green_function(
-        track, x, x - v * j * dt, j * dt, fmax_hz=settings.fmax_hz, df_hz=settings.df_hz
-    )
-    return np.diagonal(g)
+def _rss_child(code: str, args: list[str], env: dict[str, str]) -> float:
+    """Peak RSS (GB) of one child (wait4's accounting)."""
+    proc = subprocess.Popen([sys.executable, "-c", textwrap.dedent(code), *args], env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            cwd=tempfile.gettempdir())  # fmt: skip
+    _, status, usage = os.wait4(proc.pid, 0)
+    if status != 0:
+        raise SystemExit(f"child failed: {proc.stderr.read()[-3000:]}")
+    return usage.ru_maxrss / 2**20
 
 
-def _rank_for(singular: np.ndarray, rel: float) -> int:
-    """Smallest rank r with ||A - A_r||_F <= rel ||A||_F."""
-    tail = np.sqrt(np.cumsum((singular**2)[::-1])[::-1])  # tail[r] = ||A - A_r||_F
-    ok = np.flatnonzero(np.append(tail, 0.0) <= rel * tail[0])
-    return int(ok[0])
-
-
-def main(argv: list[str] | None = None) -> int:
+def main(argv: list[str] | None = None) -> int:  # noqa: C901, PLR0915
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=2, help="timed default computes (2)")
-    parser.add_argument("--entries", type=int, default=40, help="random entries checked (40)")
-    parser.add_argument("--tracemalloc", action="store_true", help="also a tracemalloc run")
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--baseline", type=Path, default=None,
+                        help="source tree of the code to compare with (put on PYTHONPATH)")
+    parser.add_argument("--json", type=Path, default=None, help="also write the rows here")
+    parser.add_argument("--repeats", type=int, default=2, help="cold computes per tree (2)")
+    parser.add_argument("--convergence", action="store_true", help="also the convergence study")
     args = parser.parse_args(argv)
+    load0 = os.getloadavg()
+    print(f"load average at start: {load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f} (2 cores, shared)")
+    trees = {"this tree": None}
+    if args.baseline is not None:
+        trees = {"baseline": args.baseline.resolve(), "this tree": None}
+    results: dict[str, dict] = {name: {} for name in trees}
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        gemm, _ = _run(_GEMM, [], _env(None, tmp / "c"))
+        print(f"dgemm 1280 x 1437 x 4001 here: {gemm['gflops']:.1f} GFLOP/s")
+        for rep in range(args.repeats):
+            for name, tree in trees.items():
+                out, _ = _run(_COLD, [str(tmp / name)], _env(tree, tmp / f"cold-{name}"))
+                best = results[name].get("cold")
+                if best is None or out["wall"] < best["wall"]:
+                    results[name]["cold"] = out
+                stages = ", ".join(f"{k} {v:.2f}" for k, v in out["stages"].items()
+                                   if k not in ("start", "done"))  # fmt: skip
+                print(f"[{rep}] {name}: cold {out['wall']:.2f} s wall, {out['cpu']:.2f} s CPU "
+                      f"({stages})", flush=True)  # fmt: skip
+        for name, tree in trees.items():
+            out, _ = _run(_NEW, [str(tmp / f"new-{name}")], _env(tree, tmp / f"new-{name}"))
+            results[name].update(new_speed=out["speed"], new_dt=out["dt"])
+            print(f"{name}: new speed {out['speed']:.2f} s, new dt {out['dt']:.2f} s", flush=True)
+            path = tmp / f"p-{name}.file"
+            rss = _rss_child(_PRECOMPUTE, [str(path)], _env(tree, tmp / f"p-{name}"))
+            results[name]["rss"] = rss
+            out, _ = _run(_LOAD, [str(path)], _env(tree, tmp / f"p-{name}"))
+            env = _env(tree, tmp / f"p-{name}")
+            walls = [_run(_PROCESS, [str(path)], env)[1] for _ in range(3)]
+            imports = [_run("import numpy", [], _env(tree, tmp))[1] for _ in range(3)]
+            results[name].update(load=out["load"], process=min(walls), python=min(imports))
+            print(f"{name}: precompute peak RSS {rss:.2f} GB; load {out['load'] * 1e3:.1f} ms; "
+                  f"process import + load {min(walls):.2f} s (python + numpy alone "
+                  f"{min(imports):.2f} s)", flush=True)  # fmt: skip
+        if "baseline" in trees:
+            import numpy as np
+
+            acc = {}
+            for part in ("rail", "sleeper"):
+                a = np.load(tmp / f"baseline.{part}.npy")
+                b = np.load(tmp / f"this tree.{part}.npy")
+                acc[part] = float(np.abs(a - b).max() / np.abs(a).max())
+            results["this tree"]["accuracy"] = acc
+            print(f"max difference from the baseline, of the peak: rail {acc['rail']:.1e}, "
+                  f"sleeper {acc['sleeper']:.1e}")  # fmt: skip
+    load1 = os.getloadavg()
+    rows = _rows(results, gemm["gflops"])
+    print(f"\nload average at end: {load1[0]:.2f} {load1[1]:.2f} {load1[2]:.2f}\n")
+    print("| figure | target | baseline | this tree | met? | bound / note |")
+    print("|---|---|---|---|---|---|")
+    for r in rows:
+        base = "" if r["baseline"] is None else f"{r['baseline']:.3g} {r['unit']}"
+        print(f"| {r['figure']} | {r['target']} | {base} | {r['measured']:.3g} {r['unit']} | "
+              f"{'yes' if r['met'] else 'no'} | {r['note']} |")  # fmt: skip
+    print(f"\nload average {load0[0]:.1f} at start, {load1[0]:.1f} at end (2 cores, shared)")
+    if args.json is not None:
+        args.json.write_text(json.dumps({"load_average": [load0[0], load1[0]], "rows": rows},
+                                        indent=1))  # fmt: skip
+    if args.convergence:
+        _convergence()
+    return 0
+
+
+def _rows(results: dict[str, dict], gflops: float) -> list[dict]:
+    new = results["this tree"]
+    base = results.get("baseline", {})
+    cold = new["cold"]
+    stages = cold["stages"]
+    # The time transform is one product (node pairs x nf) by (nf x lags); the assembly
+    # is 16 x 16 multiply-adds per rail entry.
+    transform_flops = 2 * (5 * 256 + 5 * 16) * 1437 * 4001
+    floor = transform_flops / (gflops * 1e9)
+    rows = []
+
+    def row(figure, target, value, unit, measured, baseline, note):  # noqa: ANN001, ANN202
+        met = measured <= value
+        if not met:
+            note = f"missed by {measured - value:.2g} {unit} ({measured / value:.2f}x); " + note
+        rows.append({"figure": figure, "target": target, "target_value": value, "unit": unit,
+                     "baseline": baseline, "measured": measured, "met": met, "note": note})
+
+    skip = ("start", "done")
+    stage_note = ", ".join(f"{k} {v:.2f} s" for k, v in stages.items() if k not in skip)
+    row("default Green matrix, cold", "<= 2 s", 2.0, "s", cold["wall"],
+        base.get("cold", {}).get("wall"),
+        f"{stage_note}; time transform at dgemm rate {floor:.2f} s (flops); receptance and "
+        "assembly are numpy/numba kernels (Python overhead small)")  # fmt: skip
+    row("new speed on a cached track", "<= 1 s", 1.0, "s", new["new_speed"],
+        base.get("new_speed"), "assembly of 800 x 4001 + writing the file")
+    row("new dt on a cached track", "<= 1 s", 1.0, "s", new["new_dt"], base.get("new_dt"),
+        "time transform (1437 x 5001 weights, one product) + assembly 1250 x 5001 + writing")
+    row("precompute peak RSS", "<= 0.5 GB", 0.5, "GB", new["rss"], base.get("rss"),
+        "whole process (imports ~0.2 GB)")
+    row("load the default matrix", "(mapped)", 0.35, "s", new["load"], base.get("load"),
+        "in-process, checksum recorded")
+    row("import + load, whole process", "(simulate <= 0.35 s)", 0.35, "s", new["process"],
+        base.get("process"), f"python + numpy alone {new['python']:.2f} s")
+    if "accuracy" in new:
+        acc = new["accuracy"]
+        row("rail matrix vs baseline", "<= 1e-9 of peak", 1e-9, "", acc["rail"], None,
+            f"sleeper {acc['sleeper']:.1e}")
+    return rows
+
+
+def _convergence() -> None:
+    """The nodes / df / band-limit study (see docs/green_matrix.md)."""
+    import dataclasses
+
+    import numpy as np
+
+    from wheelrail_ros.model import green_matrix as gm
+    from wheelrail_ros.model import impulse, parameters
 
     track = parameters.preset("uic60").track
     default = gm.GreenMatrixSettings()
-    print(f"python {platform.python_version()}, numpy {np.__version__}, scipy {scipy.__version__}")
-    print(f"os.cpu_count() = {os.cpu_count()}; platform {platform.platform()}")
-    print(f"default settings: {default}")
-
-    # ------------------------------------------------------------ 1. cost
-    print("\n== cost, default settings ==")
-    rss0 = _rss_mb()
-    elapsed, matrix = _best(lambda: gm.compute_green_matrix(track, default), args.repeats)
-    assert isinstance(matrix, gm.GreenMatrix)
-    rss1 = _rss_mb()
-    print(
-        f"compute_green_matrix: best of {args.repeats}: {elapsed:.2f} s, shape {matrix.rail.shape}"
-    )
-    print(f"peak RSS (ru_maxrss): {rss0:.0f} MB before, {rss1:.0f} MB after")
-    if args.tracemalloc:
-        tracemalloc.start()
-        gm.compute_green_matrix(track, default)
-        _, peak = tracemalloc.get_traced_memory()
-        tracemalloc.stop()
-        print(f"tracemalloc peak of one compute: {peak / 1e6:.0f} MB")
-    with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "default.npz"
-        start = time.perf_counter()
-        matrix.save(path)
-        save_s = time.perf_counter() - start
-        size = path.stat().st_size
-        load_s, _ = _best(lambda: gm.load_green_matrix(path, track, default), 5)
-        comp = Path(tmp) / "compressed.npz"
-        start = time.perf_counter()
-        np.savez_compressed(comp, rail=matrix.rail, sleeper=matrix.sleeper)
-        comp_s = time.perf_counter() - start
-        comp_size = comp.stat().st_size
-        comp_rail = Path(tmp) / "rail.npz"
-        np.savez_compressed(comp_rail, rail=matrix.rail)
-        comp_rail_size = comp_rail.stat().st_size
-        load_c, _ = _best(lambda: np.load(comp)["rail"], 3)
-    raw = matrix.rail.nbytes + matrix.sleeper.nbytes
-    print(f"saved .npz: {size / 1e6:.2f} MB (raw arrays {raw / 1e6:.2f} MB), save {save_s:.2f} s")
-    print(f"load_green_matrix (with hash checks): best of 5: {load_s:.3f} s")
-
-    # ------------------------------------------------------------ 2. convergence
-    rng = np.random.default_rng(args.seed)
-    n_g, n_t = matrix.rail.shape
-    i = rng.integers(0, n_g, args.entries)
-    j = rng.integers(0, n_t, args.entries)
-    start = time.perf_counter()
-    exact = _direct(track, default, i, j)
-    direct_s = time.perf_counter() - start
+    matrix = gm.compute_green_matrix(track, default)
+    rng = np.random.default_rng(0)
+    i = rng.integers(0, matrix.n_positions, 40)
+    j = rng.integers(0, matrix.n_lags, 40)
+    v, dt = default.speed, default.dt
+    exact = np.diagonal(impulse.real_green_function(track, i * v * dt, (i - j) * v * dt, j * dt))
     peak0 = np.abs(matrix.rail[0]).max()
-    print(
-        f"\n== nodes (default settings; {args.entries} random entries, direct in {direct_s:.1f} s;"
-        f" relative to the row-0 peak {peak0 * 1e6:.4f} um/(N s)) =="
-    )
-    print(f"{'nodes':>6} {'compute s':>10} {'max err':>10} {'rms err':>10}")
+    print("\n== nodes (40 random entries, of the row-0 peak) ==")
     for nodes in (8, 10, 12, 16):
-        s = dataclasses.replace(default, nodes=nodes)
-        if nodes == default.nodes:
-            m, el = matrix, elapsed
-        else:
-            start = time.perf_counter()
-            m = gm.compute_green_matrix(track, s)
-            el = time.perf_counter() - start
-        err = m.rail[i, j] - exact
-        print(
-            f"{nodes:6d} {el:10.2f} {np.abs(err).max() / peak0:10.2e} "
-            f"{np.sqrt(np.mean(err**2)) / peak0:10.2e}"
-        )
-
+        m = matrix if nodes == 16 else gm.compute_green_matrix(
+            track, dataclasses.replace(default, nodes=nodes))
+        print(f"nodes {nodes:2d}: max error {np.abs(m.rail[i, j] - exact).max() / peak0:.2e}")
     small = gm.GreenMatrixSettings(dt=1e-4, memory=0.1)
-    print(f"\n== df (smaller matrix: {small}; max |G(df) - G(1 Hz)| / peak) ==")
-    by_df = {}
-    times = {}
-    for df in (1.0, 2.0, 4.0, 8.0):
-        start = time.perf_counter()
-        by_df[df] = gm.compute_green_matrix(track, dataclasses.replace(small, df_hz=df))
-        times[df] = time.perf_counter() - start
-    ref = by_df[1.0].rail
-    peak = np.abs(ref).max()
-    print(f"{'df Hz':>6} {'compute s':>10} {'rail':>10} {'sleeper':>10} {'rail t<20ms':>12}")
-    early = by_df[1.0].lags < 0.02
-    for df in (8.0, 4.0, 2.0, 1.0):
-        d_rail = np.abs(by_df[df].rail - ref).max() / peak
-        d_sl = (
-            np.abs(by_df[df].sleeper - by_df[1.0].sleeper).max() / np.abs(by_df[1.0].sleeper).max()
-        )
-        d_early = np.abs(by_df[df].rail[:, early] - ref[:, early]).max() / peak
-        print(f"{df:6.0f} {times[df]:10.2f} {d_rail:10.2e} {d_sl:10.2e} {d_early:12.2e}")
-
-    short = gm.GreenMatrixSettings(memory=0.005)
-    print(f"\n== band limit ({short}, fmax varied; entries in um/(N s)) ==")
-    lags = range(6)
-    header = " ".join(f"{'lag ' + str(k):>8}" for k in lags)
-    print(f"{'fmax Hz':>8} {'row':>5} {header} {'row peak':>9} {'sleeper pk':>10}")
-    for fmax in (2000.0, 2872.0, 4000.0):
-        m = gm.compute_green_matrix(track, dataclasses.replace(short, fmax_hz=fmax))
-        for row in (0, m.n_positions // 2):
-            vals = " ".join(f"{1e6 * m.rail[row, k]:8.4f}" for k in lags)
-            print(
-                f"{fmax:8.0f} {row:5d} {vals} {1e6 * m.rail[row].max():9.4f} "
-                f"{1e6 * m.sleeper[row].max():10.4f}"
-            )
-
-    # ------------------------------------------------------------ 3. compressibility
-    print("\n== compressibility of the default matrix ==")
-    print(
-        f"np.savez (as stored): {size / 1e6:.2f} MB; np.savez_compressed rail + sleeper: "
-        f"{comp_size / 1e6:.2f} MB ({comp_s:.1f} s, load {load_c:.2f} s); rail alone "
-        f"{comp_rail_size / 1e6:.2f} MB of {matrix.rail.nbytes / 1e6:.2f} MB"
-    )
-    print(
-        f"{'matrix':>8} {'rel Frob':>9} {'rank':>5} {'max entry err/peak':>19} {'factors MB':>11}"
-    )
-    for name in ("rail", "sleeper"):
-        a = getattr(matrix, name)
-        start = time.perf_counter()
-        u, sv, vt = scipy.linalg.svd(a, full_matrices=False)
-        svd_s = time.perf_counter() - start
-        peak_a = np.abs(a).max()
-        for rel in (1e-3, 1e-4, 1e-6):
-            r = _rank_for(sv, rel)
-            approx = (u[:, :r] * sv[:r]) @ vt[:r]
-            worst = np.abs(approx - a).max() / peak_a
-            mb = r * (a.shape[0] + a.shape[1]) * 8 / 1e6
-            print(f"{name:>8} {rel:9.0e} {r:5d} {worst:19.2e} {mb:11.2f}")
-        print(
-            f"{name:>8} svd {svd_s:.1f} s; s[0] = {sv[0]:.3e}, s[10]/s[0] = {sv[10] / sv[0]:.2e}, "
-            f"s[50]/s[0] = {sv[50] / sv[0]:.2e}, s[200]/s[0] = {sv[200] / sv[0]:.2e}"
-        )
-    return 0
+    ref = gm.compute_green_matrix(track, dataclasses.replace(small, df_hz=1.0)).rail
+    print("\n== df (dt 0.1 ms; max |G(df) - G(1 Hz)| / peak) ==")
+    for df in (8.0, 4.0, 2.0):
+        m = gm.compute_green_matrix(track, dataclasses.replace(small, df_hz=df)).rail
+        print(f"df {df:g} Hz: {np.abs(m - ref).max() / np.abs(ref).max():.2e}")
 
 
 if __name__ == "__main__":
