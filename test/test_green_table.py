@@ -173,3 +173,14 @@ def test_cache_reuses_and_extends(track, tmp_path, monkeypatch):
     e = gt.green_table(track, reach=1.5, cache_dir=tmp_path, **small)
     np.testing.assert_array_equal(e.rail_nodes, c.rail_nodes)
     assert not list(tmp_path.glob("*.tmp"))  # written through cache.atomic_write
+
+
+def test_cached_rail_matrices_equal_the_table_and_are_reused(track, table, tmp_path, monkeypatch):
+    pos = np.arange(10) * D / 10
+    first = gt.cached_rail_matrices(table, pos, [0.0, 0.5], [10.0, 12.0], tmp_path)
+    assert first.shape == (2, 2, 10, table.n_lags)
+    np.testing.assert_array_equal(first[1, 0], table.rail_matrix(pos, 0.5, 10.0))
+    monkeypatch.setattr(gt.GreenTable, "rail_matrix", lambda *a, **k: pytest.fail("recomputed"))
+    again = gt.cached_rail_matrices(table, pos, [0.0, 0.5], [10.0, 12.0], tmp_path)
+    np.testing.assert_array_equal(again, first)
+    assert not again.flags.writeable  # mapped from the cache

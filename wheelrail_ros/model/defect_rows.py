@@ -353,6 +353,7 @@ def load_defective_green(
     """
     import json
 
+    from . import matrix_file
     from .green_matrix import (
         FORMAT_NAME,
         GreenMatrix,
@@ -371,7 +372,7 @@ def load_defective_green(
             recompute="wheelrail precompute --support-defect ...",
         )  # fmt: skip
     except GreenMatrixFileError as exc:
-        periodic = f"format {FORMAT_NAME!r}" in str(exc)
+        periodic = f"format {FORMAT_NAME!r}" in str(exc) or matrix_file.is_v2(path)
         if not periodic and "missing" in str(exc):
             try:  # a periodic Green matrix file lacks the defect arrays
                 load_green_matrix(path)

@@ -475,3 +475,63 @@ def green_table(
         )
     _save(path_t, meta_t, {"rail": part.rail_nodes, "sleeper": part.sleeper_nodes})
     return part
+
+
+MATRICES_FORMAT = "wheelrail_ros/rail-matrices"
+
+
+def cached_rail_matrices(
+    table: GreenTable,
+    positions: npt.ArrayLike,
+    offsets: npt.ArrayLike,
+    speeds: npt.ArrayLike,
+    cache_dir: str | Path | None = None,
+) -> Real:
+    """``table.rail_matrix(positions, offset, speed)`` for every offset and speed, cached.
+
+    For a wheel whose speed varies: matrices at several speeds on one fixed
+    position grid, built on demand from the speed-independent table and kept in
+    the cache (``rail-matrices-<key>.wrgm``, the checked, mapped container of
+    :mod:`~wheelrail_ros.model.matrix_file`), keyed by the table's track, band,
+    nodes, dt and memory and by the positions, offsets and speeds.
+
+    Returns
+    -------
+    ndarray, shape (len(offsets), len(speeds), len(positions), n_lags)
+        Offset-major, m/(N s); read-only (mapped) when it came from the cache.
+    """
+    from .green_matrix import default_cache_dir
+
+    positions = np.ascontiguousarray(np.atleast_1d(positions), dtype=float)
+    offsets = np.atleast_1d(np.asarray(offsets, dtype=float))
+    speeds = np.atleast_1d(np.asarray(speeds, dtype=float))
+    for name, a in (("positions", positions), ("offsets", offsets), ("speeds", speeds)):
+        if a.ndim != 1 or a.size == 0 or not np.all(np.isfinite(a)):
+            raise ValueError(f"{name} must be a non-empty 1-D array of finite numbers")
+    key, meta = _key(
+        MATRICES_FORMAT, track=to_dict(table.track), track_sha256=parameter_hash(table.track),
+        fmax_hz=table.fmax_hz, df_hz=table.df_hz, nodes=table.nodes, dt=table.dt,
+        n_lags=table.n_lags, positions=positions.tolist(), offsets=offsets.tolist(),
+        speeds=speeds.tolist(),
+    )  # fmt: skip
+    directory = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+    path = cache.entry_path(f"rail-matrices-{key}.wrgm", directory)
+
+    def compute() -> Real:
+        out = np.empty((offsets.size, speeds.size, positions.size, table.n_lags))
+        for i, delta in enumerate(offsets):
+            for j, v in enumerate(speeds):
+                out[i, j] = table.rail_matrix(positions, float(delta), float(v))
+        return out
+
+    def load(p: Path) -> Real:
+        arrays = _load(p, meta, ("matrices",))
+        if arrays is None:
+            raise matrix_file.MatrixFileError(f"{p}: made for other matrices")
+        return arrays["matrices"]
+
+    matrices, _ = cache.load_or_compute(
+        path, load=load, compute=compute, save=lambda m, p: _save(p, meta, {"matrices": m}),
+        load_errors=(matrix_file.MatrixFileError,), what="rail matrices",
+    )  # fmt: skip
+    return matrices
