@@ -18,16 +18,13 @@ turns its use off.
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
 import importlib.util
 import os
 import platform
 import sys
 import sysconfig
-import tempfile
 import time
-import warnings
 from pathlib import Path
 from types import ModuleType
 
@@ -36,6 +33,7 @@ from . import cache
 SOURCES = ("_aot.py", "_layout.py", "_weights.py", "_history.py", "_stepper_kernel.py")
 ENV_VAR = "WHEELRAIL_AOT"
 _LOADED: dict[str, ModuleType | None] = {}
+_NAME: list[str] = []
 
 # Argument types of the exported functions (C-contiguous arrays).
 _ROWS = "float64[:, ::1], int16[:, ::1], float64[::1], float32[:, ::1], float64[:, ::1], int64[::1]"
@@ -52,14 +50,21 @@ SHAPE_GREEN_SIGNATURE = (
 
 
 def _versions() -> bytes:
-    from importlib import metadata
-
+    """Identify the installed numba, llvmlite and numpy without importing them."""
     out = []
-    for dist in ("numba", "llvmlite", "numpy"):
-        try:
-            out.append(f"{dist} {metadata.version(dist)}")
-        except metadata.PackageNotFoundError:
-            out.append(f"{dist} -")
+    for name in ("numba", "llvmlite", "numpy"):
+        spec = importlib.util.find_spec(name)
+        origin = Path(spec.origin) if spec is not None and spec.origin else None
+        if origin is None:
+            out.append(f"{name} -")
+            continue
+        # The version file of each (numba, llvmlite: _version.py; numpy: version.py).
+        for version in ("_version.py", "version.py", "__init__.py"):
+            f = origin.parent / version
+            if f.is_file():
+                st = f.stat()
+                out.append(f"{name} {f} {st.st_size} {st.st_mtime_ns}")
+                break
     return "; ".join(out).encode()
 
 
@@ -75,6 +80,8 @@ def _cpu() -> bytes:
 
 def module_name() -> str:
     """Name of the compiled module for these sources, versions and CPU."""
+    if _NAME:
+        return _NAME[0]
     h = hashlib.sha256()
     here = Path(__file__).parent
     for name in SOURCES:
@@ -82,7 +89,8 @@ def module_name() -> str:
     h.update(_versions())
     h.update(sys.version.encode())
     h.update(_cpu())
-    return f"wheelrail_stepper_{h.hexdigest()[:16]}"
+    _NAME.append(f"wheelrail_stepper_{h.hexdigest()[:16]}")
+    return _NAME[0]
 
 
 def module_path(directory: str | Path | None = None) -> Path:
@@ -120,6 +128,10 @@ def build(directory: str | Path | None = None, *, force: bool = False) -> tuple[
     path = module_path(directory)
     if path.is_file() and not force:
         return path, 0.0
+    import contextlib
+    import tempfile
+    import warnings
+
     start = time.perf_counter()
     path.parent.mkdir(parents=True, exist_ok=True)
     with warnings.catch_warnings():
