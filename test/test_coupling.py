@@ -156,24 +156,6 @@ def test_chatter_is_reported():
     assert hit and "chatter" in rec.reason and rec.diverged_at is not None
 
 
-@pytest.mark.parametrize("coupling,order", SCHEMES)
-def test_generic_master_is_the_quarter_vehicle_loop(green, coupling, order):
-    """The quarter vehicle through the bogie's master loop (model.braking) at one speed."""
-    from wheelrail_ros.model.braking import cosimulate_braking
-    from wheelrail_ros.model.speed_profile import SpeedProfile
-    from wheelrail_ros.model.vehicle_green import single_wheel
-
-    a = cosimulate(green, VEHICLE, 0.045, 4 * DT, coupling=coupling, order=order, excitation=FLAT)
-    b = cosimulate_braking(single_wheel(green), VEHICLE, 0.045, 4 * DT, coupling=coupling,
-                           order=order, excitation=FLAT, start_at_rest=True)  # fmt: skip
-    np.testing.assert_array_equal(b.force[:, 0], a.force)
-    np.testing.assert_array_equal(b.sprung_displacement, a.sprung_displacement)
-    np.testing.assert_array_equal(b.wheel_load[:, 0], a.wheel_load)
-    with pytest.raises(ValueError, match="ends at 1 s, before the end of the run"):
-        cosimulate_braking(single_wheel(green), VEHICLE, 2.0, 4 * DT,
-                           speed=SpeedProfile.constant_acceleration(24.0, -1.5, 1.0))  # fmt: skip
-
-
 def test_braking_quarter_vehicle_in_process(tmp_path):
     """Braking at 1.5 m/s^2 over a corrugation: the master drives the track's speed."""
     from wheelrail_ros.model.braking import cosimulate_braking, monolithic_braking
@@ -207,3 +189,5 @@ def test_braking_quarter_vehicle_in_process(tmp_path):
     with pytest.raises(ValueError, match="outside the range"):
         cosimulate_braking(rows, VEHICLE, 0.1, DT,
                            speed=SpeedProfile.constant_acceleration(24.0, -3.0, 0.1))  # fmt: skip
+    with pytest.raises(ValueError, match="ends at 0.1 s, before the end of the run"):
+        cosimulate_braking(rows, VEHICLE, 0.2, DT, speed=profile)

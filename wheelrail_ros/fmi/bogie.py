@@ -39,7 +39,6 @@ from ..model.bogie import Bogie
 from ..model.bogie_coupling import (
     BogieCosimResult,
     StepperTrack,
-    SubsystemError,
     _check,
     _check_offsets,
     run_master,
@@ -49,13 +48,10 @@ from ..model.excitation import Excitation
 from ..model.parameters import Contact, Wheel
 from ..model.vehicle_green import VehicleGreen
 from . import build as fmu_build
-from .master import _Slave
+from .sides import BOGIE_COUPLINGS, BOGIE_PARAMETERS, FMUBogie, FMUTrack, Slave
 
 BOGIE_MODEL_IDENTIFIER = "BogieVehicle"
-BOGIE_COUPLINGS = {"displacement": 0, "wheel": 1}
 TRACKS = ("fmu", "python")
-_PARAMETERS = ("frame_mass", "frame_pitch_inertia", "wheelbase", "unsprung_mass", "stiffness",
-               "damping", "body_load", "gravity")  # fmt: skip
 
 
 def build_bogie_fmu(
@@ -81,12 +77,12 @@ def build_bogie_fmu(
     identity = {
         "format": f"{BOGIE_MODEL_IDENTIFIER}/1",
         "version": __version__,
-        "bogie": [getattr(bogie, name) for name in _PARAMETERS],
+        "bogie": [getattr(bogie, name) for name in BOGIE_PARAMETERS],
         "coupling": coupling,
         "sources": [hashlib.sha256(p.read_bytes()).hexdigest() for p in files],
     }
     hash_ = hashlib.sha256(json.dumps(identity, sort_keys=True).encode()).hexdigest()
-    values = {name.upper(): fmu_build._num(getattr(bogie, name)) for name in _PARAMETERS}
+    values = {name.upper(): fmu_build._num(getattr(bogie, name)) for name in BOGIE_PARAMETERS}
     values.update({
         "GUID": "{" + str(uuid.UUID(hash_[:32])) + "}",
         "VERSION": __version__,
@@ -99,136 +95,6 @@ def build_bogie_fmu(
     })  # fmt: skip
     fmu_build._build(BOGIE_MODEL_IDENTIFIER, 2, values, {}, output)
     return output
-
-
-def _wheel(i: int, name: str) -> str:
-    return f"wheel_{i}.{name}"
-
-
-class FMUBogie:
-    """The bogie side of the master on a ``BogieVehicle`` FMU."""
-
-    def __init__(self, slave: _Slave, bogie: Bogie, coupling: str, z_u0: np.ndarray,
-                 v_u0: np.ndarray | None = None) -> None:  # fmt: skip
-        self.slave = slave
-        v_u0 = np.zeros(2) if v_u0 is None else v_u0
-        slave.set(coupling=BOGIE_COUPLINGS[coupling], initial_displacement_0=z_u0[0],
-                  initial_displacement_1=z_u0[1], initial_velocity_0=v_u0[0],
-                  initial_velocity_1=v_u0[1],
-                  **{name: getattr(bogie, name) for name in _PARAMETERS})  # fmt: skip
-        slave.fmu.enterInitializationMode()
-        slave.fmu.exitInitializationMode()
-
-    def set_wheels(self, z_u, v_u) -> None:  # noqa: ANN001
-        """See :class:`~wheelrail_ros.model.bogie_coupling.Vehicle`."""
-        for i in range(2):
-            self.slave.set(**{_wheel(i, "wheel_displacement_in"): z_u[i],
-                              _wheel(i, "wheel_velocity_in"): v_u[i]})  # fmt: skip
-
-    def set_forces(self, force) -> None:  # noqa: ANN001
-        """See :class:`~wheelrail_ros.model.bogie_coupling.Vehicle`."""
-        self.slave.set(**{_wheel(i, "contact_force"): force[i] for i in range(2)})
-
-    def step(self, t: float, h: float) -> None:
-        """See :class:`~wheelrail_ros.model.bogie_coupling.Vehicle`."""
-        self.slave.fmu.doStep(t, h)
-
-    def loads(self) -> np.ndarray:
-        """See :class:`~wheelrail_ros.model.bogie_coupling.Vehicle`."""
-        return np.array(self.slave.get(_wheel(0, "wheel_load"), _wheel(1, "wheel_load")))
-
-    def wheels(self) -> tuple[np.ndarray, np.ndarray]:
-        """See :class:`~wheelrail_ros.model.bogie_coupling.Vehicle`."""
-        z = self.slave.get(*(_wheel(i, "wheel_displacement") for i in range(2)))
-        v = self.slave.get(*(_wheel(i, "wheel_velocity") for i in range(2)))
-        return np.array(z), np.array(v)
-
-    def frame(self) -> np.ndarray:
-        """See :class:`~wheelrail_ros.model.bogie_coupling.Vehicle`."""
-        return np.array(self.slave.get("frame_displacement", "frame_velocity", "frame_pitch",
-                                       "frame_pitch_rate"))  # fmt: skip
-
-
-class FMUTrack:
-    """The track side of the master on a ``WheelRailTrack`` FMU with the vehicle's wheels.
-
-    ``offsets``: the vehicle's wheel offsets (the FMU's ``wheel_<i>.offset`` must match;
-    one wheel: the single-wheel FMU's unprefixed names). ``speed`` in :meth:`advance`
-    goes to the FMU's ``speed`` input with its derivative.
-    """
-
-    def __init__(self, slave: _Slave, offsets: tuple[float, ...], wheel: Wheel,
-                 contact: Contact, wheel_inside: bool, profile: str,
-                 excitation: Excitation | None) -> None:  # fmt: skip
-        self.slave, self.excitation, self.n = slave, excitation, len(offsets)
-        names = slave.vr
-        built = sum(1 for i in range(10) if _wheel(i, "contact_force") in names) or 1
-        if built != self.n:
-            raise ValueError(f"the track FMU is built for {built} wheel(s), the vehicle has "
-                             f"{self.n} (wheelrail fmu --wheels "
-                             f"{','.join(f'{a:g}' for a in offsets)})")  # fmt: skip
-        if self.n > 1:
-            got = [slave.get(self.name(i, "offset"))[0] for i in range(self.n)]
-            if not np.allclose(got, offsets, rtol=0, atol=1e-9):
-                raise ValueError(f"the track FMU's wheel offsets {got} m are not the "
-                                 f"vehicle's {list(offsets)} m")  # fmt: skip
-        per_wheel = {}
-        for i in range(self.n):
-            per_wheel[self.name(i, "wheel_mass")] = wheel.mass
-            per_wheel[self.name(i, "hertz_constant")] = contact.hertz_constant
-            per_wheel[self.name(i, "linear_stiffness")] = contact.linear_stiffness or 0.0
-        slave.set(coupling=0 if wheel_inside else 1, initial_state=1, contact_law=0,
-                  start_position=0.0, profile_file=profile, **per_wheel)  # fmt: skip
-        slave.fmu.enterInitializationMode()
-        for i in range(self.n):
-            slave.set(**{self.name(i, "static_load"): wheel.static_load,
-                         self.name(i, "irregularity"): 0.0,
-                         self.name(i, "wheel_displacement"): 0.0})  # fmt: skip
-        slave.fmu.exitInitializationMode()
-        self.time = 0.0
-
-    def name(self, i: int, base: str) -> str:
-        """Return the FMU variable ``base`` of wheel i."""
-        return base if self.n == 1 else _wheel(i, base)
-
-    def _get(self, base: str) -> np.ndarray:
-        return np.array(self.slave.get(*(self.name(i, base) for i in range(self.n))))
-
-    def outputs(self) -> dict[str, np.ndarray]:
-        """See :class:`~wheelrail_ros.model.bogie_coupling.Track`."""
-        return {"force": self._get("contact_force"),
-                "wheel_displacement": self._get("wheel_displacement_out"),
-                "wheel_velocity": self._get("wheel_velocity"),
-                "rail_displacement": self._get("rail_displacement")}  # fmt: skip
-
-    def advance(self, sub, h, *, loads=None, wheel_displacement=None, slope=None, speed=None):  # noqa: ANN001, ANN201
-        """See :class:`~wheelrail_ros.model.bogie_coupling.Track`."""
-        from fmpy.fmi1 import FMICallException
-
-        s = self.slave
-        for i in range(self.n):
-            if loads is not None:
-                s.set(**{self.name(i, "static_load"): loads[i]})
-            else:
-                s.set(**{self.name(i, "wheel_displacement"): wheel_displacement[i]})
-                s.slope(self.name(i, "wheel_displacement"), slope[i])
-        if speed is not None:
-            s.set(speed=speed[0])
-            s.slope("speed", speed[1])
-        try:
-            s.fmu.doStep(self.time, h)
-        except FMICallException:
-            # the track FMU applies the library's divergence criteria: its reason is ours
-            said = [m.split(" at t = ")[0] for m in s.messages if "diverged" in m]
-            raise SubsystemError(said[0] if said else "track FMU error: "
-                                  + "; ".join(s.messages)) from None
-        self.time += h
-        out = self.outputs()
-        x = self._get("position")
-        zr = np.zeros(self.n) if self.excitation is None else np.asarray(self.excitation(x), float)
-        lost = any(bool(s.fmu.getBoolean([s.vr[self.name(i, "contact_loss")]])[0])
-                   for i in range(self.n))  # fmt: skip
-        return lost, out["rail_displacement"] + zr - out["wheel_displacement"]
 
 
 def write_bogie_profile(path: str | os.PathLike[str], excitation: Excitation, step_length: float,
@@ -281,7 +147,7 @@ def cosimulate_bogie_fmi(
     h = sub * dt
     wheel_inside = coupling == "wheel"
     wheel = Wheel(bogie.unsprung_mass, bogie.static_load)
-    slaves: list[_Slave] = []
+    slaves: list[Slave] = []
     with tempfile.TemporaryDirectory(prefix="wheelrail-bogie-") as tmp:
         tmp_path = Path(tmp)
         if vehicle_fmu is None:
@@ -301,12 +167,12 @@ def cosimulate_bogie_fmi(
                     profile = str(tmp_path / "profile.csv")
                     write_bogie_profile(profile, excitation, green.settings.speed * dt, n * sub,
                                         bogie.wheelbase)  # fmt: skip
-                slaves.append(_Slave(extract(str(track_fmu), unzipdir=str(tmp_path / "t")),
+                slaves.append(Slave(extract(str(track_fmu), unzipdir=str(tmp_path / "t")),
                                      "track"))  # fmt: skip
                 track_side = FMUTrack(slaves[-1], bogie.offsets, wheel, contact, wheel_inside,
                                       profile, excitation)  # fmt: skip
             start = track_side.outputs()
-            slaves.append(_Slave(extract(str(vehicle_fmu), unzipdir=str(tmp_path / "v")),
+            slaves.append(Slave(extract(str(vehicle_fmu), unzipdir=str(tmp_path / "v")),
                                  "bogie"))  # fmt: skip
             vehicle = FMUBogie(slaves[-1], bogie, coupling, start["wheel_displacement"],
                                start["wheel_velocity"])  # fmt: skip

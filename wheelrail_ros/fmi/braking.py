@@ -29,51 +29,7 @@ from ..model.excitation import Excitation, Profile
 from ..model.parameters import Contact, Wheel
 from ..model.speed_profile import SpeedProfile
 from ..model.vehicle import QuarterVehicle
-from .bogie import FMUTrack
-from .build import VEHICLE_COUPLINGS
-from .master import _Slave
-
-
-class FMUQuarter:
-    """The vehicle side of the master on a ``QuarterVehicle`` FMU (arrays of one wheel).
-
-    The FMU has no initial wheel velocity: its wheel starts at rest (as
-    ``cosimulate_braking(..., start_at_rest=True)``).
-    """
-
-    def __init__(self, slave: _Slave, vehicle: QuarterVehicle, coupling: str, z_u0: float):
-        self.slave = slave
-        slave.set(coupling=VEHICLE_COUPLINGS[coupling], sprung_mass=vehicle.sprung_mass,
-                  unsprung_mass=vehicle.unsprung_mass, stiffness=vehicle.stiffness,
-                  damping=vehicle.damping, gravity=vehicle.gravity,
-                  initial_displacement=z_u0)  # fmt: skip
-        slave.fmu.enterInitializationMode()
-        slave.fmu.exitInitializationMode()
-
-    def set_wheels(self, z_u, v_u) -> None:  # noqa: ANN001
-        """See :class:`~wheelrail_ros.model.bogie_coupling.Vehicle`."""
-        self.slave.set(wheel_displacement_in=z_u[0], wheel_velocity_in=v_u[0])
-
-    def set_forces(self, force) -> None:  # noqa: ANN001
-        """See :class:`~wheelrail_ros.model.bogie_coupling.Vehicle`."""
-        self.slave.set(contact_force=force[0])
-
-    def step(self, t: float, h: float) -> None:
-        """See :class:`~wheelrail_ros.model.bogie_coupling.Vehicle`."""
-        self.slave.fmu.doStep(t, h)
-
-    def loads(self) -> np.ndarray:
-        """See :class:`~wheelrail_ros.model.bogie_coupling.Vehicle`."""
-        return np.array(self.slave.get("wheel_load"))
-
-    def wheels(self) -> tuple[np.ndarray, np.ndarray]:
-        """See :class:`~wheelrail_ros.model.bogie_coupling.Vehicle`."""
-        z, v = self.slave.get("wheel_displacement", "wheel_velocity")
-        return np.array([z]), np.array([v])
-
-    def frame(self) -> np.ndarray:
-        """See :class:`~wheelrail_ros.model.bogie_coupling.Vehicle`."""
-        return np.array(self.slave.get("sprung_displacement", "sprung_velocity"))
+from .sides import FMUQuarter, FMUTrack, Slave
 
 
 def sampled_profile(
@@ -129,7 +85,7 @@ def cosimulate_braking_fmi(
         speed.check_duration(n * h)
         v = lambda t: float(speed.speed(t))  # noqa: E731
     wheel = Wheel(vehicle.unsprung_mass, vehicle.static_load)
-    slaves: list[_Slave] = []
+    slaves: list[Slave] = []
     with tempfile.TemporaryDirectory(prefix="wheelrail-braking-") as tmp:
         tmp_path = Path(tmp)
         if vehicle_fmu is None:
@@ -139,13 +95,13 @@ def cosimulate_braking_fmi(
             profile_file = str(tmp_path / "profile.csv")
             write_profile_csv(profile_file, profile)
         try:
-            slaves.append(_Slave(extract(str(track_fmu), unzipdir=str(tmp_path / "t")), "track"))
+            slaves.append(Slave(extract(str(track_fmu), unzipdir=str(tmp_path / "t")), "track"))
             if v is not None:
                 slaves[0].set(initial_speed=v(0.0))
             track = FMUTrack(slaves[0], (0.0,), wheel, contact, coupling == "wheel",
                              profile_file, profile)  # fmt: skip
             z0 = float(track.outputs()["wheel_displacement"][0])
-            slaves.append(_Slave(extract(str(vehicle_fmu), unzipdir=str(tmp_path / "v")), "car"))
+            slaves.append(Slave(extract(str(vehicle_fmu), unzipdir=str(tmp_path / "v")), "car"))
             side = FMUQuarter(slaves[1], vehicle, coupling, z0)
             return run_master(
                 track, side, vehicle.static_load, n, sub, h, coupling=coupling, order=order,

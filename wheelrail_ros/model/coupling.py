@@ -57,9 +57,8 @@ import numpy.typing as npt
 
 from .excitation import Excitation
 from .green_matrix import GreenMatrix
-from .parameters import Contact, Wheel
-from .stepper import Stepper
-from .vehicle import QuarterVehicle, hold_propagator, static_state
+from .parameters import Contact
+from .vehicle import QuarterVehicle
 
 Real = npt.NDArray[np.float64]
 
@@ -141,14 +140,10 @@ class _Recorder:
         self.p0 = static_load
         self.max_force = max_force_ratio * static_load
         self.max_separation = max_separation
-        self.rows: list[tuple[float, ...]] = []
         self.reason: str | None = None
         self.diverged_at: float | None = None
         self.liftoffs: list[float] = []
         self._in_contact = True
-
-    def add(self, t: float, p: float, z_u: float, z_s: float, w: float, load: float) -> None:
-        self.rows.append((t, p, z_u, z_s, w, load))
 
     def check(
         self, t: float, forces: npt.ArrayLike, separation: npt.ArrayLike, *values: float
@@ -195,13 +190,6 @@ class _Recorder:
     def fail(self, t: float, reason: str) -> None:
         self.reason, self.diverged_at = reason, t
 
-    def result(self, step: float, coupling: str, order: str) -> CosimResult:
-        a = np.array(self.rows, dtype=float).reshape(-1, 6)
-        return CosimResult(
-            a[:, 0], a[:, 1], a[:, 2], a[:, 3], a[:, 4], a[:, 5], self.p0, step, coupling, order,
-            self.reason is None, self.diverged_at, self.reason,
-        )  # fmt: skip
-
 
 def _steps(duration: float, dt: float, step: float | None = None) -> tuple[int, int]:
     """(communication steps, sub-steps per step) for ``duration`` and ``step``."""
@@ -221,8 +209,13 @@ def _steps(duration: float, dt: float, step: float | None = None) -> tuple[int, 
     return n, sub
 
 
-def _roughness(excitation: Excitation | None, x: float) -> float:
-    return 0.0 if excitation is None else float(excitation(np.array([x]))[0])
+def _one_wheel(run: CosimResult) -> CosimResult:
+    """Return the quarter vehicle's result from the master loop's (columns of one wheel)."""
+    return CosimResult(
+        run.time, run.force[:, 0], run.wheel_displacement[:, 0], run.sprung_displacement,
+        run.rail_displacement[:, 0], run.wheel_load[:, 0], run.static_load, run.step,
+        run.coupling, run.order, run.stable, run.diverged_at_s, run.reason,
+    )  # fmt: skip
 
 
 def monolithic(
@@ -247,45 +240,17 @@ def monolithic(
     sprung-mass state (and the wheel state at t_n). The only explicit link is the
     soft suspension (k = 1.2 MN/m, c = 10 kN s/m: time scales of ~20 ms and more),
     lagged by dt = 25 us, far below every vehicle time scale; so this is the
-    converged coupled solution that the co-simulations are measured against. (It
-    is exactly :func:`cosimulate` with ``coupling="wheel"``, ``order="gauss-seidel"``
-    and ``step=dt``.)
+    converged coupled solution that the co-simulations are measured against. It
+    is :func:`cosimulate` with ``coupling="wheel"``, ``order="gauss-seidel"`` and
+    ``step=dt``.
 
     Starts from the preloaded static state; returns every dt (t = 0 included).
     """
-    dt = green.settings.dt
-    n, _ = _steps(duration, dt)
-    p0 = vehicle.static_load
-    mu_g = vehicle.unsprung_mass * vehicle.gravity
-    track = Stepper(
-        green, Wheel(vehicle.unsprung_mass, p0), contact, coupling="wheel", initial="preloaded"
-    )
-    track.reset("preloaded", roughness=_roughness(excitation, track.position))
-    prop = hold_propagator(vehicle, dt, wheel_inside=True)
-    xs = static_state(vehicle, track.wheel_displacement, wheel_inside=True)
-    rec = _Recorder(p0, max_force_ratio, max_separation)
-    z_u, v_u = track.wheel_displacement, track.wheel_velocity
-    load = mu_g + vehicle.suspension_force(np.array([xs[0], xs[1], z_u, v_u]))
-    rec.add(0.0, track.force, z_u, xs[0], track.rail_displacement, load)
-    u = np.array([1.0, 0.0, 0.0])
-    for _ in range(n):
-        u[1], u[2] = z_u, v_u
-        xs = prop(xs, u)
-        load = mu_g + vehicle.suspension_force(np.array([xs[0], xs[1], z_u, v_u]))
-        t = track.time + dt
-        if not (math.isfinite(load) and load >= 0.0):
-            rec.fail(t, f"load on the wheel {load:.4g} N is not finite and >= 0")
-            break
-        zr = _roughness(excitation, track.position + track.step_length)
-        r = track.step(zr, static_load=load)
-        z_u, v_u = r.wheel_displacement, track.wheel_velocity
-        gap = r.rail_displacement + zr - z_u
-        if rec.check(r.time, [r.force], [gap], z_u, v_u, xs[0], xs[1]) or rec.contact(
-            r.time, r.force == 0.0
-        ):
-            break
-        rec.add(r.time, r.force, z_u, xs[0], r.rail_displacement, load)
-    return rec.result(dt, "monolithic", "-")
+    run = cosimulate(green, vehicle, duration, green.settings.dt, coupling="wheel",
+                     order="gauss-seidel", excitation=excitation, contact=contact,
+                     max_force_ratio=max_force_ratio, max_separation=max_separation)  # fmt: skip
+    run.coupling, run.order = "monolithic", "-"
+    return run
 
 
 def cosimulate(
@@ -306,81 +271,21 @@ def cosimulate(
     See the module docstring for exactly what is exchanged, held and interpolated.
     ``step`` must be a whole multiple of the Green matrix's dt; the run covers the
     whole communication steps within ``duration``. Returns the samples at the
-    communication points; on divergence ``stable=False`` (not an exception).
+    communication points; on divergence ``stable=False`` (not an exception). The
+    loop is the one of every vehicle here
+    (:func:`~wheelrail_ros.model.bogie_coupling.run_master`, through
+    :func:`~wheelrail_ros.model.braking.cosimulate_braking` at the matrix's speed),
+    the wheel of the vehicle starting at rest.
     """
+    from .braking import cosimulate_braking  # the master loop; it imports this module
+    from .vehicle_green import single_wheel
+
     if coupling not in COUPLINGS:
         raise ValueError(f"coupling must be one of {', '.join(COUPLINGS)}, got {coupling!r}")
     if order not in ORDERS:
         raise ValueError(f"order must be one of {', '.join(ORDERS)}, got {order!r}")
-    dt = green.settings.dt
-    n, sub = _steps(duration, dt, step)
-    h = sub * dt
-    tau = np.arange(1, sub + 1) * dt  # time since the communication point, per sub-step
-    p0 = vehicle.static_load
-    mu_g = vehicle.unsprung_mass * vehicle.gravity
-    wheel_inside = coupling == "wheel"
-    track = Stepper(
-        green,
-        Wheel(vehicle.unsprung_mass, p0),
-        contact,
-        coupling="wheel" if wheel_inside else "displacement",
-        initial="preloaded",
-    )
-    track.reset("preloaded", roughness=_roughness(excitation, track.position))
-    prop = hold_propagator(vehicle, h, wheel_inside=wheel_inside)
-    x = static_state(vehicle, track.wheel_displacement, wheel_inside=wheel_inside)
-    rec = _Recorder(p0, max_force_ratio, max_separation)
-    gauss_seidel = order == "gauss-seidel"
-
-    if wheel_inside:
-        z_u, v_u = track.wheel_displacement, track.wheel_velocity
-        load = mu_g + vehicle.suspension_force(np.array([x[0], x[1], z_u, v_u]))
-        rec.add(0.0, track.force, z_u, x[0], track.rail_displacement, load)
-        u = np.array([1.0, 0.0, 0.0])
-        for k in range(n):
-            t_next = (k + 1) * h
-            u[1], u[2] = z_u, v_u
-            x = prop(x, u)  # the sprung mass over the step with the wheel state held
-            if gauss_seidel:  # the vehicle's new output, with its held inputs
-                load = mu_g + vehicle.suspension_force(np.array([x[0], x[1], z_u, v_u]))
-            if not (math.isfinite(load) and load >= 0.0):
-                rec.fail(t_next, f"load on the wheel {load:.4g} N is not finite and >= 0")
-                break
-            r = track.advance(sub, excitation=excitation, static_load=np.full(sub, load))
-            z_u, v_u = track.wheel_displacement, track.wheel_velocity
-            gap = r["rail_displacement"] + r["roughness"] - r["wheel_displacement"]
-            if rec.check(t_next, r["force"][-1:], gap[-1:], z_u, v_u, x[0], x[1]) or rec.contact(
-                t_next, bool(np.any(r["force"] == 0.0))
-            ):
-                break
-            if not gauss_seidel:  # the value exchanged at the new communication point
-                load = mu_g + vehicle.suspension_force(np.array([x[0], x[1], z_u, v_u]))
-            rec.add(t_next, track.force, z_u, x[0], track.rail_displacement, load)
-        return rec.result(h, coupling, order)
-
-    p = track.force
-    rec.add(0.0, p, x[2], x[0], track.rail_displacement, mu_g + vehicle.suspension_force(x))
-    u = np.array([1.0, 0.0])
-    for k in range(n):
-        t_next = (k + 1) * h
-        z_old, v_old = x[2], x[3]
-        u[1] = p
-        x = prop(x, u)  # the vehicle over the step with P held
-        if gauss_seidel:
-            slope = (x[2] - z_old) / h
-        else:
-            slope = v_old
-        z_w = z_old + slope * tau
-        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(z_w))):
-            rec.fail(t_next, "non-finite value")
-            break
-        r = track.advance(sub, excitation=excitation, wheel_displacement=z_w)
-        p = track.force
-        gap = r["rail_displacement"] + r["roughness"] - r["wheel_displacement"]
-        if rec.check(t_next, r["force"][-1:], gap[-1:], *x) or rec.contact(
-            t_next, bool(np.any(r["force"] == 0.0))
-        ):
-            break
-        rec.add(t_next, p, x[2], x[0], track.rail_displacement,
-                mu_g + vehicle.suspension_force(x))  # fmt: skip
-    return rec.result(h, coupling, order)
+    run = cosimulate_braking(single_wheel(green), vehicle, duration, step, coupling=coupling,
+                             order=order, excitation=excitation, contact=contact,
+                             start_at_rest=True, max_force_ratio=max_force_ratio,
+                             max_separation=max_separation)  # fmt: skip
+    return _one_wheel(run)
