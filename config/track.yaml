@@ -13,8 +13,16 @@
     # more than one: the wheels are coupled through the rail and every topic is per wheel
     # under wheel_<i>/ (write each as a double: [0.0, 2.5]) (read-only)
     wheel_offsets: [0.0]
-    # wheel speed V, m/s; must equal the matrix file's (0: take the file's) (read-only)
+    # wheel speed V, m/s; must equal the matrix file's (0: take the file's); with a varying
+    # speed, the speed at t = 0 (0: speed_min) (read-only)
     speed: 24.0
+    # varying speed (wheel coupling): the lowest speed the node serves, m/s; the stamped
+    # wheel_position drives the contact point (speed_min = speed_max = 0: the constant speed
+    # of the matrix) (read-only)
+    speed_min: 0.0
+    # varying speed: the highest speed the node serves, m/s; a step needing a speed outside
+    # [speed_min, speed_max] is rejected and counted (read-only)
+    speed_max: 0.0
     # time step, s; must equal the matrix file's (0: take the file's) (read-only)
     dt: 2.5e-05
     # Green function memory T, s (0: take the file's) (read-only)

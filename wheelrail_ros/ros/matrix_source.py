@@ -153,3 +153,39 @@ def _cached(p: dict[str, Any], track: Any, log: Any) -> GreenMatrix:
     with _cache_log(log):
         green, _ = cached_green_matrix(track, settings, progress=_progress(log))
     return green
+
+
+def speed_rows_for(
+    p: dict[str, Any], offsets: list[float], vrange: tuple[float, float], track: Any, log: Any
+) -> Any:
+    """Return the row provider of a varying speed in ``vrange`` for ``offsets``.
+
+    Its matrices are built from the cached, speed-independent Green-function table
+    with the settings (dt, memory, band, nodes) of ``green_matrix_file`` if one is
+    given (any matrix file of the track: its speed does not matter), else of the
+    parameters with the default band.
+    """
+    from ..model import speed_simulation
+
+    settings = _settings(p)
+    if p["green_matrix_file"]:
+        path = p["green_matrix_file"]
+        _check_npz(path)
+        settings = load_green_matrix(path, track=track).settings
+        for name in ("dt", "memory"):
+            want, have = p[name], getattr(settings, name)
+            if want and abs(want - have) > 1e-9 * abs(have):
+                raise StartupError(
+                    f"parameter {name} = {want:g} does not match the Green matrix "
+                    f"{path} ({have:g}); set it to {have:g} or 0"
+                )
+    _ensure_cache()
+    with _cache_log(log):
+        rows = speed_simulation.speed_rows(
+            track, settings, offsets=tuple(offsets), speed_range=vrange, progress=_progress(log)
+        )
+    log.info(
+        f"Green matrices at {len(rows.speeds)} speeds in [{vrange[0]:g}, {vrange[1]:g}] m/s "
+        f"for offsets {offsets} m: {rows.nbytes / 1e6:.0f} MB"
+    )
+    return rows

@@ -21,6 +21,9 @@ from std_msgs.msg import Float64
 from . import conversions as conv
 from .track_parameters import PARAMETERS
 
+_TOPICS = {"position": "wheel_position", "load": "static_load_stamped",
+           "displacement": "wheel_displacement"}  # fmt: skip
+
 
 class TrackInputs:
     """The input callbacks of TrackNode (which provides the state they change)."""
@@ -29,6 +32,10 @@ class TrackInputs:
     wheels: Any
     gatherer: Any
     mode: str
+    varying: bool
+    stepper: Any
+    _speed: float
+    _stamped_position: np.ndarray
     position_tolerance: float
     _counts: dict[str, int]
     _logged: dict[str, float]
@@ -102,6 +109,8 @@ class TrackInputs:
         if not math.isfinite(x):
             self._reject("position", f"{name} x = {x!r} is not finite: ignored")
             return False
+        if self.varying:  # the contact point moves only with an accepted step (_move)
+            return True
         last = self._last_position[i]
         if x < last:
             self._reject("backwards", f"{name} x = {x:.6g} m goes backwards (last {last:.6g}"
@@ -128,6 +137,28 @@ class TrackInputs:
             return
         if lockstep:
             self._gather(t, i, "position", msg.point.x)
+        elif self.varying:
+            self._speed_from(conv.stamp_seconds(msg.header.stamp), msg.point.x, i)
+
+    def _speed_from(self, t: float, x: float, i: int) -> None:
+        """Timer mode, varying speed: the speed held is that between two stamped positions."""
+        t0, x0 = self._stamped_position[i]
+        if math.isfinite(t0) and t <= t0:
+            self._reject("stamp", f"{self._name(i, 'wheel_position')} stamped t = {t:.9g} s "
+                         f"is not after the previous one ({t0:.9g} s): ignored")  # fmt: skip
+            return
+        self._stamped_position[i] = t, x
+        if not math.isfinite(t0):
+            return
+        v = (x - x0) / (t - t0)
+        lo, hi = self.stepper.speed_range
+        if not (lo * (1 - 1e-9) <= v <= hi * (1 + 1e-9)):
+            self._counts["speed_out_of_range"] += 1
+            self._reject("speed_range", f"{self._name(i, 'wheel_position')} gives {v:.6g} "
+                         f"m/s, outside speed_min, speed_max = [{lo:g}, {hi:g}] m/s: "
+                         "ignored")  # fmt: skip
+            return
+        self._speed = v
 
     def _on_wheel_displacement(self, msg: PointStamped, i: int) -> None:
         z = msg.point.z
@@ -149,7 +180,7 @@ class TrackInputs:
         out = self.gatherer.add(t, i, kind, value, time.monotonic())
         self._report_dropped(out.dropped)
         if out.late:
-            self._reject("late", f"{self._name(i, 'static_load_stamped')} stamped t = {t:.9g}"
+            self._reject("late", f"{self._name(i, _TOPICS[kind])} stamped t = {t:.9g}"
                          " s arrived after its step: ignored")  # fmt: skip
         elif out.alone:
             self._request(t, None, None)
@@ -157,8 +188,29 @@ class TrackInputs:
             step = out.step
             wheel = np.array(step.value("displacement"))
             load = np.array(step.value("load"))
+            lead = self._lead_from(step.t, np.array(step.value("position")))
+            if lead is False:
+                return
             self._request(step.t, None if np.isnan(wheel).all() else wheel,
-                          None if np.isnan(load).all() else load)  # fmt: skip
+                          None if np.isnan(load).all() else load, lead)  # fmt: skip
+
+    def _lead_from(self, t: float, x: np.ndarray) -> float | None | bool:
+        """Return the leading contact point of the wheels' positions (None: none; False: refused).
+
+        Only with a varying speed; the wheels must agree within position_tolerance.
+        """
+        given = ~np.isnan(x)
+        if not self.varying or not given.any():
+            return None
+        leads = x[given] + self.wheels.offsets[given]
+        if np.ptp(leads) > self.position_tolerance:
+            self._counts["speed_mismatch"] += 1
+            self._reject("positions", f"the step to t = {t:.9g} s: the wheel positions give "
+                         f"leading contact points {np.ptp(leads):.6g} m apart, more than "
+                         f"position_tolerance = {self.position_tolerance:g} m: "
+                         "ignored")  # fmt: skip
+            return False
+        return float(leads[0])
 
     def _report_dropped(self, dropped: list[Any]) -> None:
         for d in dropped:

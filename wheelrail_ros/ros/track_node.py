@@ -82,19 +82,16 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64, Header
 
-from ..model import parameters as params_mod
 from ..model.excitation import ExcitationError, Profile
-from ..model.parameters import Contact, ParameterError, Wheel
-from ..model.stepper import Stepper
-from ..model.vehicle_stepper import VehicleStepper
+from ..model.parameters import ParameterError
 from . import conversions as conv
 from .lockstep import StepGatherer
-from .matrix_source import green_matrix_for, vehicle_green_for
 from .runtime import StartupError, check_value, declare_parameters, run, usage
 from .track_inputs import TrackInputs
 from .track_parameters import MODES, PARAMETERS
+from .track_setup import build_wheels
 from .track_status import diagnostics_message, status_line
-from .wheels import Wheels, check_wheel_offsets, topic_prefixes
+from .wheels import topic_prefixes
 
 __all__ = ["MODES", "PARAMETERS", "StartupError", "TrackNode", "main"]
 
@@ -107,14 +104,16 @@ class _Job:
     """An advance of n steps, done in chunks; inputs ramp linearly over all n.
 
     ``wheel`` and ``load`` are per-wheel targets at the end (None: all held; NaN: that
-    wheel's held).
+    wheel's held); ``lead`` the leading contact point at the start and the end (a
+    varying speed; None: the matrix's constant speed).
     """
 
-    __slots__ = ("n", "done", "wheel", "load", "lockstep")
+    __slots__ = ("n", "done", "wheel", "load", "lead", "lockstep")
 
-    def __init__(self, n: int, wheel: Any, load: Any, lockstep: bool) -> None:
+    def __init__(self, n: int, wheel: Any, load: Any, lockstep: bool,
+                 lead: tuple[float, float] | None = None) -> None:  # fmt: skip
         self.n, self.done = n, 0
-        self.wheel, self.load = wheel, load
+        self.wheel, self.load, self.lead = wheel, load, lead
         self.lockstep = lockstep
 
 
@@ -131,9 +130,13 @@ class TrackNode(TrackInputs, Node):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("track_node", **kwargs)
         p = declare_parameters(self, PARAMETERS)
-        self.wheels = self._build_stepper(p)
+        self.wheels = build_wheels(p, self.get_logger())
         self.stepper = self.wheels.stepper
         n = self.wheels.n
+        self.varying = self.wheels.varying
+        self._lead_end = self.wheels.lead_position  # at the end of the queued work
+        self._speed = self.wheels.current_speed  # held between position messages
+        self._stamped_position = np.full((n, 2), np.nan)  # timer mode: last (t, x) per wheel
         self.profile = self._load_profile(p["irregularity_profile"])
         self.mode = p["stepping_mode"]
         self.executor_kind = p["executor"]
@@ -153,7 +156,8 @@ class TrackNode(TrackInputs, Node):
         self._wheel_in = self.wheels.wheel_displacement  # displacement coupling
         self._last_position = np.full(n, -math.inf)
         self._counts = {"rejected": 0, "speed_mismatch": 0, "beyond_horizon": 0,
-                        "clock_jumps_back": 0, "incomplete_steps": 0}  # fmt: skip
+                        "clock_jumps_back": 0, "incomplete_steps": 0,
+                        "speed_out_of_range": 0}  # fmt: skip
         self._last_problem = ""
         self._sim_advanced = 0.0
         self._cpu = 0.0
@@ -215,34 +219,16 @@ class TrackNode(TrackInputs, Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
         rows, lags = self.wheels.shape
         wheels = "" if n == 1 else f", {n} wheels at {[float(a) for a in self.wheels.offsets]} m"
+        speed = f"V = {self.wheels.speed:g} m/s"
+        if self.varying:
+            speed += " at t = 0, varying in [{:g}, {:g}] m/s".format(*self.stepper.speed_range)
         self.get_logger().info(
             f"{self.get_fully_qualified_name()} ready: {self.mode} mode, "
-            f"{self.wheels.coupling} coupling, V = {self.wheels.speed:g} m/s, "
+            f"{self.wheels.coupling} coupling, {speed}, "
             f"dt = {self.wheels.dt:g} s, {rows} x {lags} Green matrix{wheels}"
         )
 
     # -- set-up ----------------------------------------------------------------------
-    def _build_stepper(self, p: dict[str, Any]) -> Wheels:
-        try:
-            offsets = check_wheel_offsets(p["wheel_offsets"])
-        except ValueError as exc:
-            raise StartupError(
-                f"parameter wheel_offsets = {p['wheel_offsets']!r} is not allowed: {exc}"
-            ) from None
-        model = params_mod.load(p["track"])
-        wheel = Wheel(mass=p["wheel_mass"], static_load=p["static_load"])
-        contact = Contact(
-            hertz_constant=p["hertz_constant"],
-            linear_stiffness=p["linear_stiffness"] or None,
-        )
-        kwargs = {"coupling": p["coupling"], "contact_law": p["contact_law"],
-                  "start": p["start_position"], "initial": p["initial_state"]}  # fmt: skip
-        if len(offsets) == 1:
-            green = green_matrix_for(p, model.track, self.get_logger())
-            return Wheels(Stepper(green, wheel, contact, **kwargs), offsets)
-        vehicle = vehicle_green_for(p, offsets, model.track, self.get_logger())
-        return Wheels(VehicleStepper(vehicle, wheel, contact, **kwargs), offsets)
-
     def _load_profile(self, path: str) -> Profile | None:
         if not path:
             return None
@@ -280,15 +266,24 @@ class TrackNode(TrackInputs, Node):
             return False
         return True
 
-    def _request(self, t: float, wheel: Any, load: Any) -> None:
-        """Queue a lockstep request: advance to t, then publish stamped t."""
+    def _request(self, t: float, wheel: Any, load: Any, lead: float | None = None) -> None:
+        """Queue a lockstep request: advance to t, then publish stamped t.
+
+        ``lead``: the leading wheel's contact point at t (a varying speed; None: moved
+        on at the speed held).
+        """
         if not self._acceptable(t):
             return
         steps = self._steps_to(t)
         n = round(steps)
         if abs(steps - n) > 1e-6:
             self._last_problem = f"t = {t:.9g} s is not on the dt grid: rounded"
-        self._jobs.append(_Job(n, wheel, load, lockstep=True))
+        span = None
+        if self.varying and n > 0:
+            span = self._move(n, lead, f"the step to t = {t:.9g} s")
+            if span is None:
+                return
+        self._jobs.append(_Job(n, wheel, load, lockstep=True, lead=span))
         self._queued += n
         if len(self._jobs) == 1 and n <= self._chunk:
             self.work()  # a short request: answer it now (the lockstep round trip)
@@ -319,7 +314,14 @@ class TrackNode(TrackInputs, Node):
 
     def _advance_chunk(self, job: _Job, m: int) -> None:
         w = self.wheels
-        x = w.positions(m)
+        # Linear ramps over the whole job, whatever the chunking (the same numbers).
+        frac = ((job.done + 1.0 + np.arange(m)) / job.n)[:, None]
+        lead = None
+        if job.lead is not None:
+            lead = job.lead[0] + (job.lead[1] - job.lead[0]) * frac[:, 0]
+            x = lead[:, None] - w.offsets[None, :]
+        else:
+            x = w.positions(m)
         try:
             zr = self._roughness[None, :] + (self.profile(x) if self.profile is not None
                                              else 0.0)  # fmt: skip
@@ -327,8 +329,6 @@ class TrackNode(TrackInputs, Node):
             self._halted = f"{exc}; the simulation stops here"
             self.get_logger().error(self._halted)
             return
-        # Linear ramps over the whole job, whatever the chunking (the same numbers).
-        frac = ((job.done + 1.0 + np.arange(m)) / job.n)[:, None]
         wheel = None
         if w.coupling == "displacement":
             target = _held(self._wheel_in, job.wheel)
@@ -336,7 +336,8 @@ class TrackNode(TrackInputs, Node):
         load = _held(self._static_load, job.load)
         static_load = self._static_load + (load - self._static_load) * frac
         cpu = time.perf_counter()
-        w.advance(m, np.ascontiguousarray(np.broadcast_to(zr, (m, w.n))), static_load, wheel)
+        w.advance(m, np.ascontiguousarray(np.broadcast_to(zr, (m, w.n))), static_load, wheel,
+                  lead)  # fmt: skip
         used = time.perf_counter() - cpu
         self._cpu += used
         self._sim_advanced += m * w.dt
@@ -378,11 +379,33 @@ class TrackNode(TrackInputs, Node):
             self._tick(self.steps_per_tick)
 
     def _tick(self, n: int) -> None:
-        if self._jobs:  # still busy with earlier ticks: do this one too, then publish
+        if self.varying:  # at the speed held from the wheel_position messages
+            span = None if n == 0 else self._move(n, None, "the tick")
+            self._jobs.append(_Job(n, None, None, lockstep=False, lead=span))
+        elif self._jobs:  # still busy with earlier ticks: do this one too, then publish
             self._jobs[-1].n += n
         else:
             self._jobs.append(_Job(n, None, None, lockstep=False))
         self._queued += n
+
+    def _move(self, n: int, lead: float | None, what: str) -> tuple[float, float] | None:
+        """Return the leading contact point's (start, end) over the next n queued steps.
+
+        To ``lead`` if given, else on at the speed held; None (rejected, counted) when
+        the speed that needs is outside [speed_min, speed_max].
+        """
+        x0 = self._lead_end
+        x1 = x0 + self._speed * n * self.wheels.dt if lead is None else lead
+        v = (x1 - x0) / (n * self.wheels.dt)
+        lo, hi = self.stepper.speed_range
+        if not (lo * (1 - 1e-9) <= v <= hi * (1 + 1e-9)):
+            self._counts["speed_out_of_range"] += 1
+            self._reject("speed_range", f"{what} needs {v:.6g} m/s (from x = {x0:.6g} m to "
+                         f"{x1:.6g} m in {n * self.wheels.dt:.6g} s), outside speed_min, "
+                         f"speed_max = [{lo:g}, {hi:g}] m/s: ignored")  # fmt: skip
+            return None
+        self._lead_end, self._speed = x1, v
+        return x0, x1
 
     # -- outputs -------------------------------------------------------------------------
     def _publish(self, stamp: Any | None) -> None:
@@ -405,7 +428,7 @@ class TrackNode(TrackInputs, Node):
                 if pz.get_subscription_count():
                     pz.publish(conv.displacement_point(header, float(x[i]), float(zw[i])))
                 if pv.get_subscription_count():
-                    pv.publish(conv.velocity_twist(header, w.speed, float(vw[i])))
+                    pv.publish(conv.velocity_twist(header, w.current_speed, float(vw[i])))
 
     def _log_status(self) -> None:
         advanced, t0 = self._status

@@ -36,7 +36,23 @@ PARAMETERS: dict[str, tuple[Any, str, bool, Any]] = {
     ),
     "speed": (
         24.0,
-        "wheel speed V, m/s; must equal the matrix file's (0: take the file's)",
+        "wheel speed V, m/s; must equal the matrix file's (0: take the file's); with a "
+        "varying speed, the speed at t = 0 (0: speed_min)",
+        True,
+        (0.0, 1000.0),
+    ),
+    "speed_min": (
+        0.0,
+        "varying speed (wheel coupling): the lowest speed the node serves, m/s; the stamped "
+        "wheel_position drives the contact point (speed_min = speed_max = 0: the constant "
+        "speed of the matrix)",
+        True,
+        (0.0, 1000.0),
+    ),
+    "speed_max": (
+        0.0,
+        "varying speed: the highest speed the node serves, m/s; a step needing a speed "
+        "outside [speed_min, speed_max] is rejected and counted",
         True,
         (0.0, 1000.0),
     ),

@@ -63,9 +63,12 @@ def diagnostics_message(node: Any, wall: float) -> DiagnosticArray:
         "speed_mismatch": str(counts["speed_mismatch"]),
         "clock_jumps_back": str(counts["clock_jumps_back"]),
         "incomplete_steps": str(counts["incomplete_steps"]),
-        "speed_m_per_s": f"{w.speed:g}",
+        "speed_out_of_range": str(counts["speed_out_of_range"]),
+        "speed_m_per_s": f"{w.current_speed:g}",
         "dt_s": f"{w.dt:g}",
     })  # fmt: skip
+    if w.varying:
+        values["speed_range_m_per_s"] = "{:g},{:g}".format(*w.stepper.speed_range)
     if w.n > 1:
         values["wheel_offsets_m"] = ",".join(f"{a:g}" for a in w.offsets)
     status.values = [KeyValue(key=k, value=v) for k, v in values.items()]

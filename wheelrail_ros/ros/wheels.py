@@ -69,8 +69,10 @@ def topic_prefixes(n: int) -> list[str]:
 class Wheels:
     """The stepper of N >= 1 wheels behind one interface (arrays over the wheels)."""
 
-    def __init__(self, stepper: Stepper | VehicleStepper, offsets: list[float]) -> None:
+    def __init__(self, stepper: Stepper | VehicleStepper, offsets: list[float],
+                 varying: bool = False) -> None:  # fmt: skip
         self.stepper = stepper
+        self.varying = varying  # the wheel_position messages drive the contact point
         self.single = isinstance(stepper, Stepper)  # else VehicleStepper, for any N
         self.n = len(offsets)
         self.offsets = np.asarray(offsets, dtype=float)
@@ -78,8 +80,13 @@ class Wheels:
         self.dt = stepper.dt
         self.speed = stepper.speed
         self.start = stepper.start
-        green = stepper.green
-        self.shape = (green.n_positions, green.n_lags) if self.single else green.shape
+        if self.single:
+            self.shape = (stepper.green.n_positions, stepper.green.n_lags)
+        elif varying:
+            rows = stepper.rows
+            self.shape = (getattr(rows, "rows_per_bay", 0), rows.n_lags)
+        else:
+            self.shape = stepper.green.shape
 
     # -- state -----------------------------------------------------------------------
     @property
@@ -95,6 +102,18 @@ class Wheels:
     def _array(self, name: str) -> Real:
         value = getattr(self.stepper, name)
         return np.atleast_1d(np.asarray(value, dtype=float))
+
+    @property
+    def lead_position(self) -> float:
+        """Track position of the leading wheel's contact point, m."""
+        if self.single:
+            return float(self.stepper.position)
+        return self.stepper.lead_position
+
+    @property
+    def current_speed(self) -> float:
+        """The speed of the last step, m/s (the constant speed of one matrix)."""
+        return self.speed if self.single else self.stepper.current_speed
 
     @property
     def position(self) -> Real:
@@ -149,10 +168,10 @@ class Wheels:
         x = self.stepper.positions(m)
         return x[:, None] if self.single else x
 
-    def advance(self, m: int, roughness: Real, static_load: Real, wheel_displacement: Real | None
-                ) -> None:  # fmt: skip
-        """Advance m steps; every input (m, N)."""
-        kwargs: dict[str, Any] = {}
+    def advance(self, m: int, roughness: Real, static_load: Real, wheel_displacement: Real | None,
+                position: Real | None = None) -> None:  # fmt: skip
+        """Advance m steps; every input (m, N); ``position``: the leading wheel's, (m,)."""
+        kwargs: dict[str, Any] = {} if position is None else {"position": position}
         if self.single:
             if wheel_displacement is not None:
                 kwargs["wheel_displacement"] = wheel_displacement[:, 0]
