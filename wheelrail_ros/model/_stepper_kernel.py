@@ -113,15 +113,19 @@ def _advance(
     with_sleeper = params[_P_SLEEPER] == 1.0
     cw = dt * dt / (6.0 * mass)
     # Row and ring-buffer head advance by one per step; no integer division in the loop.
+    # The state lives in locals during the loop and is stored once at its end.
     row = (istate[_I_ROW0] + istate[_I_STEP]) % n_rows
     head = istate[_I_HEAD]
+    n = istate[_I_STEP]
+    z, v, p, p0_prev = fstate[_F_Z], fstate[_F_V], fstate[_F_P], fstate[_F_P0]
+    w, s = fstate[_F_W], fstate[_F_S]
     for k in range(roughness.size):
-        n = istate[_I_STEP] + 1
+        n += 1
         row += 1
         if row == n_rows:
             row = 0
         # History of eq. (40): buf[head + m - 1] holds P_{n-m}, contiguous. This sum
-        # streams one weight row per step (8.8 kB in "shaped16", 32 kB exact).
+        # streams one weight row per step (8.6 KiB in "shaped16", 31 KiB exact).
         window = buf[head : head + n_lags - 1]  # window[m - 1] = P_{n-m}, m >= 1
         b = history_range(
             rail_head, rail_body, rail_scale, rail_tail, rail_last, rail_split,
@@ -133,39 +137,41 @@ def _advance(
                 sl_head, sl_body, sl_scale, sl_tail, sl_last, sl_split, row, 0, n_lags, window
             )
         a = rail_head[row, 0]
-        p_prev = fstate[_F_P]
+        p_prev = p
         p0 = static_load[k]
         if displacement:
             z_free = wheel_in[k]
             compliance = a
         else:
             z_free = (
-                fstate[_F_Z]
-                + fstate[_F_V] * dt
-                + 0.5 * dt * dt / mass * ((p0 + 2.0 * fstate[_F_P0]) - 2.0 * p_prev) / 3.0
+                z
+                + v * dt
+                + 0.5 * dt * dt / mass * ((p0 + 2.0 * p0_prev) - 2.0 * p_prev) / 3.0
             )
             compliance = a + cw
         p, iterations = _solve_contact(z_free - b - roughness[k], compliance, params)
         w = a * p + b
         if displacement:
+            v = 0.0 if n == 1 else (z_free - z) / dt
             z = z_free
-            v = 0.0 if n == 1 else (z - fstate[_F_Z]) / dt
         else:
             z = z_free - cw * p
-            v = fstate[_F_V] + dt / mass * (0.5 * (p0 + fstate[_F_P0]) - 0.5 * (p + p_prev))
+            v = v + dt / mass * (0.5 * (p0 + p0_prev) - 0.5 * (p + p_prev))
+        p0_prev = p0
         head = head - 1 if head > 0 else n_lags - 1
         buf[head] = p
         buf[head + n_lags] = p
-        istate[_I_HEAD] = head
-        istate[_I_STEP] = n
-        fstate[_F_Z] = z
-        fstate[_F_V] = v
-        fstate[_F_P] = p
-        fstate[_F_P0] = p0
-        fstate[_F_W] = w
-        fstate[_F_S] = sl_head[row, 0] * p + bs if with_sleeper else math.nan
+        s = sl_head[row, 0] * p + bs if with_sleeper else math.nan
         out[k, _O_P] = p
         out[k, _O_ZW] = z
         out[k, _O_W] = w
-        out[k, _O_S] = fstate[_F_S]
+        out[k, _O_S] = s
         out[k, _O_ITER] = iterations
+    istate[_I_HEAD] = head
+    istate[_I_STEP] = n
+    fstate[_F_Z] = z
+    fstate[_F_V] = v
+    fstate[_F_P] = p
+    fstate[_F_P0] = p0_prev
+    fstate[_F_W] = w
+    fstate[_F_S] = s
