@@ -12,7 +12,6 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
-import time
 
 import numpy as np
 import pytest
@@ -36,15 +35,9 @@ def model():
     return parameters.preset("uic60")
 
 
-COST: dict[str, float] = {}
-
-
 @pytest.fixture(scope="module")
 def cheap(model):
-    start = time.perf_counter()
-    matrix = gm.compute_green_matrix(model.track, CHEAP)
-    COST["cheap"] = time.perf_counter() - start
-    return matrix
+    return gm.compute_green_matrix(model.track, CHEAP)
 
 
 def make(cheap, model, **kw):
@@ -55,10 +48,9 @@ def flat(depth, length=0.06, centre=MID):
     return ex.Indentation(depth=depth, length=length, centre=centre)
 
 
-def test_cheap_matrix_cost(cheap):
+def test_cheap_matrix_shape(cheap):
+    # No timing here (benchmarks measure, in bench/): 0.9 s on an idle 2-core machine.
     assert cheap.rail.shape == (N_BAY, 501)
-    # Measured 0.9 s on an idle 2-core machine; generous for a shared one.
-    assert COST["cheap"] < 15.0
 
 
 # ------------------------------------------------------------------ (a) statics
