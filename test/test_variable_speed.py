@@ -49,7 +49,7 @@ def test_constant_speed_through_the_speed_rows_is_the_stepper(model, table, bloc
     a = st.Stepper(green, model.wheel, model.contact, initial="preloaded", start=0.3)
     ra = a.advance(1200, excitation=exc)
     rows = sr.SpeedRows(table, (0.0,), [20.0, 25.0, 30.0], rows_per_bay=240, blocks=blocks,
-                        precision="double")  # fmt: skip
+                        weights="exact")  # fmt: skip
     b = vs.VehicleStepper(rows, model.wheel, model.contact, initial="preloaded", start=0.3,
                           speed=25.0)  # fmt: skip
     rb = b.advance(1200, excitation=exc, speed=np.full(1200, 25.0))

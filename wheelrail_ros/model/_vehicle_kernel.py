@@ -10,9 +10,10 @@ first N are the wheels (the single-wheel stepper's layouts ``_F_*``, ``_O_*``,
 Per step and per (receiver u, source s) pair the weights are given as *terms*:
 term slot l covers the lags ``lo[l] <= m < hi[l]`` with the weight row
 ``t_row[k, u, s, l]`` of the weight stack times ``t_coef[k, u, s, l]`` (a row
-below 0: no term in that slot). A row index below ``w64.shape[0]`` is a row of the
-static stack (float64 up to ``split[row]``, float32 from there), one above it a
-row of ``d64`` (float64, rows made for this call). A constant speed on the
+below 0: no term in that slot). A row index below the static stack's row count is
+a row of that stack (a :class:`~._weights.WeightRows`, any representation, summed
+by :func:`~._history.history_range`), one above it a row of ``d64`` (float64, rows
+made for this call). A constant speed on the
 periodic track is one term of coefficient 1 over every lag; an interpolation
 between matrices or a lag-dependent speed are several; rows evaluated per step
 (the exact route, a wheel near a defective sleeper) go through ``d64``. The
@@ -26,8 +27,8 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-from .coupled_contact import _solve_coupled
-from .stepper import (
+from ._history import _jit, history_part, history_range
+from ._layout import (
     _F_P,
     _F_P0,
     _F_S,
@@ -43,52 +44,33 @@ from .stepper import (
     _O_ZW,
     _P_COUPLING,
     _P_MASS,
-    _jit,
-    _jit_sum,
 )
+from .coupled_contact import _solve_coupled
 
 Real = npt.NDArray[np.float64]
 
 
-@_jit_sum
-def _history_part(weights: Real, window: Real, first: int, last: int) -> float:
-    """``sum_{first<=m<last} weights[m] window[m-1]``: a part of the known sum of eq. (40).
-
-    The weights may be float64 or float32 (summed in float64). Written over
-    zero-based views, which numba vectorises (an offset loop index runs 2-4x slower).
-    """
-    w = weights[first:last]
-    x = window[first - 1 : last - 1]
-    total = 0.0
-    for k in range(w.size):
-        total += w[k] * x[k]
-    return total
-
-
 @_jit
 def _term_sum(
-    w64: Real, w32: npt.NDArray[np.float32], split: npt.NDArray[np.int64], d64: Real,
-    row: int, lo: int, hi: int, window: Real,
+    head: Real, body: npt.NDArray[np.int16], scale: Real, tail: npt.NDArray[np.float32],
+    last: Real, split: npt.NDArray[np.int64], d64: Real, row: int, lo: int, hi: int,
+    window: Real,
 ) -> float:  # fmt: skip
     """``sum_{lo<=m<hi, m>=1} W[row, m] window[m-1]`` for a row of either stack."""
-    lo = max(lo, 1)
-    if hi <= lo:
-        return 0.0
-    n_static = w64.shape[0]
+    n_static = head.shape[0]
     if row >= n_static:
-        return _history_part(d64[row - n_static], window, lo, hi)
-    last = split[row]
-    if last >= hi:
-        return _history_part(w64[row], window, lo, hi)
-    if last <= lo:
-        return _history_part(w32[row], window, lo, hi)
-    return _history_part(w64[row], window, lo, last) + _history_part(w32[row], window, last, hi)
+        lo = max(lo, 1)
+        return history_part(d64[row - n_static], window, lo, hi) if hi > lo else 0.0
+    return history_range(head, body, scale, tail, last, split, row, lo, hi, window)
 
 
 @_jit
 def _advance_vehicle(
-    w64: Real,
-    w32: npt.NDArray[np.float32],
+    head: Real,
+    body: npt.NDArray[np.int16],
+    scale: Real,
+    tail: npt.NDArray[np.float32],
+    last: Real,
     split: npt.NDArray[np.int64],
     d64: Real,
     t_row: npt.NDArray[np.int64],
@@ -125,12 +107,12 @@ def _advance_vehicle(
     )  # fmt: skip
     for k in range(roughness.shape[0]):
         n = istate[_I_STEP] + 1
-        head = istate[_I_HEAD]
+        ring = istate[_I_HEAD]
         # (1)-(2): the weight terms of every receiver/source pair, the history of eq. (40).
         for i in range(n_unknowns):
             total = 0.0
             for j in range(n_unknowns):
-                base = 2 * n_lags * j + head
+                base = 2 * n_lags * j + ring
                 window = buf[base : base + n_lags - 1]
                 a0 = 0.0
                 for ell in range(n_terms):
@@ -138,10 +120,13 @@ def _advance_vehicle(
                     if r < 0:
                         continue
                     c = t_coef[k, i, j, ell]
-                    part = _term_sum(w64, w32, split, d64, r, t_lo[ell], t_hi[ell], window)
+                    part = _term_sum(
+                        head, body, scale, tail, last, split, d64, r, t_lo[ell], t_hi[ell],
+                        window,
+                    )  # fmt: skip
                     total += part if c == 1.0 else c * part
                     if t_lo[ell] == 0:
-                        w0 = w64[r, 0] if r < w64.shape[0] else d64[r - w64.shape[0], 0]
+                        w0 = head[r, 0] if r < head.shape[0] else d64[r - head.shape[0], 0]
                         a0 += w0 if c == 1.0 else c * w0
                 amat[i, j] = a0
             b[i] = total
@@ -168,15 +153,15 @@ def _advance_vehicle(
             comp[i, i] = amat[i, i] + cw[i]
         _solve_coupled(f, comp, params, p, iters, solve_work, fstate[:, _F_S], dt)
         # (4): the new state and the ring buffers.
-        head = (head - 1) % n_lags
+        ring = (ring - 1) % n_lags
         for i in range(n_unknowns):
             w = amat[i, i] * p[i] + b[i]  # the single-wheel stepper's expression
             for j in range(n_unknowns):
                 if j != i:
                     w += amat[i, j] * p[j]
             base = 2 * n_lags * i
-            buf[base + head] = p[i]
-            buf[base + head + n_lags] = p[i]
+            buf[base + ring] = p[i]
+            buf[base + ring + n_lags] = p[i]
             if i < n_wheels:
                 p0 = static_load[k, i]
                 if params[i, _P_COUPLING] == 1.0:
@@ -202,5 +187,5 @@ def _advance_vehicle(
             out[k, i, _O_W] = w
             out[k, i, _O_S] = math.nan
             out[k, i, _O_ITER] = iters[i]
-        istate[_I_HEAD] = head
+        istate[_I_HEAD] = ring
         istate[_I_STEP] = n

@@ -22,9 +22,8 @@ Interface (what :class:`~.vehicle_stepper.VehicleStepper` calls)
 -----------------------------------------------------------------
 ``n_unknowns``, ``n_lags``, ``dt``
     Sources/receivers (wheels first), lags N_t, the step.
-``w64, w32, split``
-    The static stack: row r is float64 ``w64[r, :split[r]]`` then float32
-    ``w32[r, split[r]:]`` (``w32`` may be one column wide when nothing is float32).
+``weights``
+    The static stack, a :class:`~._weights.WeightRows` (any representation).
 ``lo, hi``
     Lag range of each term slot, int64 arrays of length L.
 ``terms(xs, first)``
@@ -43,50 +42,71 @@ Interface (what :class:`~.vehicle_stepper.VehicleStepper` calls)
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
+from ._weights import REPRESENTATIONS, WeightRows, stack_rows, weight_rows
 from .stepper import convolution_weights
 from .vehicle_green import VehicleGreen
 
 Real = npt.NDArray[np.float64]
 PRECISIONS = ("double", "mixed")
+DEFAULT_WEIGHTS = "exact"
+"""The weight representation of the N-wheel stepper: the one-wheel Stepper's default (they
+change together, so that one wheel through either is the same)."""
 
 
 def weight_stack(
-    matrices: list[Real] | tuple[Real, ...], dt: float, splits: list[int]
-) -> tuple[Real, npt.NDArray[np.float32], npt.NDArray[np.int64]]:
-    """Stack the convolution weights of ``matrices`` (each N_rows x N_t), float32 from a lag on.
+    matrices: list[Real] | tuple[Real, ...], dt: float, weights: str, splits: list[int]
+) -> WeightRows:
+    """Stack the convolution weights of ``matrices`` (each N_rows x N_t) as one :class:`WeightRows`.
 
-    ``splits[q]``: matrix q's weights are float64 for the lags below it, float32
-    from it on (``N_t``: all float64).
+    ``weights``: the representation (:mod:`._history`); with ``"mixed"``,
+    ``splits[q]`` is matrix q's float64 head (float32 from that lag on).
     """
-    n_rows, n_lags = matrices[0].shape
-    width = int(max(splits))
-    w64 = np.empty((len(matrices) * n_rows, width))
-    tail = width < n_lags or min(splits) < n_lags
-    w32 = np.zeros((len(matrices) * n_rows, n_lags if tail else 1), np.float32)
-    split = np.empty(len(matrices) * n_rows, dtype=np.int64)
-    for q, matrix in enumerate(matrices):
-        w = convolution_weights(matrix, dt)
-        rows = slice(q * n_rows, (q + 1) * n_rows)
-        w64[rows] = w[:, :width] if width <= n_lags else w
-        if splits[q] < n_lags:
-            w32[rows] = w
-        split[rows] = splits[q]
-    return w64, w32, split
+    if weights not in REPRESENTATIONS:
+        raise ValueError(f"weights must be one of {', '.join(REPRESENTATIONS)}, got {weights!r}")
+    return stack_rows(
+        [weight_rows(convolution_weights(m, dt), weights, dt, q) for m, q in zip(matrices, splits,
+                                                                                strict=True)]
+    )  # fmt: skip
 
 
-def stack_row(w64: Real, w32: npt.NDArray[np.float32], split: npt.NDArray[np.int64],
-              d64: Real, row: int) -> Real:  # fmt: skip
+def static_rows(provider: Any) -> WeightRows:
+    """Return the provider's static stack: ``weights``, or the older ``w64, w32, split``."""
+    rows = getattr(provider, "weights", None)
+    if isinstance(rows, WeightRows):
+        return rows
+    w64, w32, split = provider.w64, provider.w32, provider.split
+    n = w64.shape[0]
+    tail = w32 if w32.shape[1] > 1 else np.zeros((n, 0), np.float32)
+    head = np.ascontiguousarray(w64, dtype=float)
+    split = np.asarray(split, dtype=np.int64)
+    return WeightRows(
+        "mixed", head, np.zeros((n, 0), np.int16), np.ones(n), tail, np.zeros((n, 0)), split
+    )
+
+
+def stack_row(rows: WeightRows, d64: Real, row: int) -> Real:
     """Row ``row`` of the stack (or of ``d64`` past it) as float64, every lag."""
-    if row >= w64.shape[0]:
-        return d64[row - w64.shape[0]]
-    last = int(split[row])
-    if last >= max(w64.shape[1], w32.shape[1]):
-        return w64[row, :last]
-    return np.concatenate([w64[row, :last], w32[row, last:].astype(np.float64)])
+    if row >= rows.n_rows:
+        return d64[row - rows.n_rows]
+    return rows.row(row)
+
+
+def row_sums(provider: Any, rows: WeightRows, xs: Real, first: int) -> Real:
+    """``sum_m W_us[m]`` per step and pair (K, U, U) for the steps of ``xs`` (``terms``)."""
+    t_row, t_coef, d64 = provider.terms(xs, first)
+    out = np.zeros(t_row.shape[:3])
+    for k, i, j in np.ndindex(*out.shape):
+        for ell in range(t_row.shape[3]):
+            row = int(t_row[k, i, j, ell])
+            if row >= 0:
+                w = stack_row(rows, d64, row)
+                out[k, i, j] += t_coef[k, i, j, ell] * w[provider.lo[ell] : provider.hi[ell]].sum()
+    return out
 
 
 class PeriodicRows:
@@ -98,16 +118,20 @@ class PeriodicRows:
         The cross matrices (fix V, dt, the memory and the offsets).
     precision : {"double", "mixed"}
         ``"mixed"``: each wheel's own weights from ``tail_float32_after`` on, and
-        the cross weights from lag 1 on, are stored as float32.
+        the cross weights from lag 1 on, are stored as float32 (``weights="mixed"``).
     tail_float32_after : float
         With ``"mixed"``: the lag (s) from which a wheel's own weights are float32.
+    weights : {"shaped16", "exact", "mixed"}, optional
+        The representation (:mod:`._history`); default: ``"mixed"`` with
+        ``precision="mixed"``, else :data:`DEFAULT_WEIGHTS`.
     """
 
     max_chunk = 1 << 30
 
     def __init__(
-        self, green: VehicleGreen, precision: str = "double", tail_float32_after: float = 0.01
-    ) -> None:
+        self, green: VehicleGreen, precision: str = "double", tail_float32_after: float = 0.01,
+        weights: str | None = None,
+    ) -> None:  # fmt: skip
         if precision not in PRECISIONS:
             raise ValueError(f"precision must be one of {', '.join(PRECISIONS)}, got {precision!r}")
         if not (math.isfinite(tail_float32_after) and tail_float32_after >= 0.0):
@@ -123,12 +147,11 @@ class PeriodicRows:
         n_rows, n_lags = green.shape
         self.n_rows = n_rows
         self.n_lags = n_lags
-        if precision == "double":
-            splits = [n_lags] * len(green.matrices)
-        else:
-            own = min(n_lags, max(1, round(tail_float32_after / s.dt)))
-            splits = [own if d == 0.0 else 1 for _, d in green.keys]
-        self.w64, self.w32, self.split = weight_stack(green.matrices, s.dt, splits)
+        if weights is None:
+            weights = "mixed" if precision == "mixed" else DEFAULT_WEIGHTS
+        own = min(n_lags, max(1, round(tail_float32_after / s.dt)))
+        splits = [own if d == 0.0 else 1 for _, d in green.keys]
+        self.weights = weight_stack(green.matrices, s.dt, weights, splits)
         self.lo = np.array([0], dtype=np.int64)
         self.hi = np.array([n_lags], dtype=np.int64)
         index = np.asarray(green.pair_index, dtype=np.int64)

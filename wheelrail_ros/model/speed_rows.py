@@ -39,7 +39,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from .green_rows import PRECISIONS, weight_stack
+from ._weights import REPRESENTATIONS, exact_rows
+from .green_rows import weight_stack
 from .stepper import convolution_weights
 from .vehicle_green import DEFAULT_REACH_M, check_offsets, closest_distance
 
@@ -116,8 +117,9 @@ class SpeedRows:
         Upper lag edges (s) of the blocks after the first; each block takes its
         rows at the effective speed of its middle lag. ``()``: one block at the
         speed of the last step (the plain quasi-static route).
-    precision : {"double", "mixed"}
-        ``"mixed"``: weights from ``tail_float32_after`` on stored as float32.
+    weights : {"mixed", "exact", "shaped16"}
+        The representation of the weights (:mod:`._history`); ``"mixed"``: float32
+        from ``tail_float32_after`` on.
     tail_float32_after : float
         With ``"mixed"``, s.
     reach : float
@@ -137,13 +139,14 @@ class SpeedRows:
         *,
         rows_per_bay: int = DEFAULT_ROWS_PER_BAY,
         blocks: Sequence[float] = DEFAULT_BLOCKS,
-        precision: str = "mixed",
+        weights: str = "mixed",
         tail_float32_after: float = 0.01,
         reach: float = DEFAULT_REACH_M,
         matrices: Sequence[Real] | None = None,
     ) -> None:
-        if precision not in PRECISIONS:
-            raise ValueError(f"precision must be one of {', '.join(PRECISIONS)}, got {precision!r}")
+        if weights not in REPRESENTATIONS:
+            kinds = ", ".join(REPRESENTATIONS)
+            raise ValueError(f"weights must be one of {kinds}, got {weights!r}")
         speeds = np.asarray(speeds, dtype=float).ravel()
         if speeds.size < 1 or not np.all(np.isfinite(speeds)) or np.any(speeds <= 0.0):
             raise ValueError("speeds must be finite speeds > 0 m/s")
@@ -160,7 +163,6 @@ class SpeedRows:
         self.n_unknowns = len(self.offsets)
         self.rows_per_bay = int(rows_per_bay)
         self.spacing = float(table.spacing)
-        self.precision = precision
         self.deltas, self._index = _pair_plan(
             self.offsets, self.speed_range[1], table.memory, reach
         )
@@ -171,12 +173,8 @@ class SpeedRows:
         expect = (len(self.deltas) * speeds.size, self.rows_per_bay, self.n_lags)
         if len(matrices) != expect[0] or any(m.shape != expect[1:] for m in matrices):
             raise ValueError(f"matrices: expected {expect[0]} of shape {expect[1:]}")
-        split = self.n_lags
-        if precision == "mixed":
-            split = min(self.n_lags, max(1, round(tail_float32_after / self.dt)))
-        self.w64, self.w32, self.split = weight_stack(
-            list(matrices), self.dt, [split] * len(matrices)
-        )
+        split = min(self.n_lags, max(1, round(tail_float32_after / self.dt)))
+        self.weights = weight_stack(list(matrices), self.dt, weights, [split] * len(matrices))
         self._d64 = np.zeros((0, self.n_lags))
 
     # -- the grid ---------------------------------------------------------------------
@@ -205,7 +203,7 @@ class SpeedRows:
     @property
     def nbytes(self) -> int:
         """Memory of the weights, bytes."""
-        return int(self.w64.nbytes + self.w32.nbytes)
+        return int(self.weights.nbytes)
 
     def build_matrices(self) -> list[Real]:
         """Build the matrices ``M[Delta, V]`` from the table, Delta-major, m/(N s)."""
@@ -301,10 +299,7 @@ class ExactRows:
         self.n_unknowns = len(self.offsets)
         span = max(self.offsets) - min(self.offsets)
         _check_table(table, span, self.speed_range[1])
-        self.precision = "double"
-        self.w64 = np.zeros((0, 1))
-        self.w32 = np.zeros((0, 1), np.float32)
-        self.split = np.zeros(0, dtype=np.int64)
+        self.weights = exact_rows(np.zeros((0, self.n_lags)))
         self.lo = np.array([0], dtype=np.int64)
         self.hi = np.array([self.n_lags], dtype=np.int64)
 

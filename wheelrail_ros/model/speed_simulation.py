@@ -48,7 +48,7 @@ def speed_rows(
     speed_step: float = DEFAULT_SPEED_STEP,
     rows_per_bay: int = DEFAULT_ROWS_PER_BAY,
     blocks: Sequence[float] = DEFAULT_BLOCKS,
-    precision: str = "mixed",
+    weights: str = "mixed",
     reach: float = DEFAULT_REACH_M,
     cache_dir: str | Path | None = None,
     progress: Progress | None = None,
@@ -71,7 +71,7 @@ def speed_rows(
         span + hi * s.memory + track.sleeper.spacing, cache_dir, progress,
     )  # fmt: skip
     return SpeedRows(
-        table, offsets, speeds, rows_per_bay=rows_per_bay, blocks=blocks, precision=precision,
+        table, offsets, speeds, rows_per_bay=rows_per_bay, blocks=blocks, weights=weights,
         reach=reach,
     )  # fmt: skip
 

@@ -14,12 +14,8 @@ load and Hertz contact (eq. (4)), so per step the N forces satisfy N coupled
 equations ``P_i = C_H,i [f_i - sum_j C_ij P_j]_+^(3/2)``, with ``f_i`` the free
 approach (wheel, history and irregularity) and ``C = A + diag(dt^2 / (6 M_i))``
 (coupling ``"wheel"``; ``C = A`` in coupling ``"displacement"``).
-:func:`~.coupled_contact.solve_coupled_contact` solves them: each wheel alone first (the scalar
-safeguarded Newton of the single-wheel stepper), then a Newton iteration on the
-contact deflections with an active set (a wheel without contact has ``P = 0``
-and drops out of the Jacobian), safeguarded by backtracking and, should that
-stall, by nonlinear Gauss-Seidel sweeps of the scalar solve. When no ``C_ij``
-off the diagonal is non-zero the wheels are solved exactly as single wheels.
+:mod:`~.coupled_contact` solves them (a safeguarded Newton iteration with an active
+set; uncoupled wheels are solved exactly as single wheels).
 
 Design (see ``docs/multi_wheel.md``). The kernel (:mod:`~._vehicle_kernel`) is
 organised around *unknowns*, each a source (a force whose history is convolved,
@@ -52,7 +48,7 @@ from ._vehicle_inputs import lead_trajectory, step_inputs
 from ._vehicle_kernel import _advance_vehicle
 from .coupled_contact import N_PARAMS, SourceLaw, _contact_params
 from .excitation import Excitation
-from .green_rows import PRECISIONS, PeriodicRows, stack_row
+from .green_rows import PRECISIONS, PeriodicRows, row_sums, static_rows
 from .parameters import Contact, Wheel
 from .stepper import (
     _F_P,
@@ -153,6 +149,10 @@ class VehicleStepper:
         within 0.003 N in 100 kN, ``docs/multi_wheel.md``). A provider has its own.
     tail_float32_after : float
         With ``"mixed"``: the lag (s) from which a wheel's own weights are float32.
+    weights : {"shaped16", "exact", "mixed"}, optional
+        With a :class:`VehicleGreen`: the representation of the weights
+        (:mod:`._history`); default ``"mixed"`` for ``precision="mixed"``, else the
+        one-wheel Stepper's default (:data:`~.green_rows.DEFAULT_WEIGHTS`).
     speed : float, optional
         The speed at t = 0 (and before it, for the preloaded history), m/s; with
         a provider that serves a range of speeds (default: the lowest). A
@@ -173,6 +173,7 @@ class VehicleStepper:
         initial: str = "rest",
         precision: str = "double",
         tail_float32_after: float = 0.01,
+        weights: str | None = None,
         speed: float | None = None,
         laws: Sequence[SourceLaw] = (),
     ) -> None:
@@ -185,13 +186,14 @@ class VehicleStepper:
         if initial not in INITIAL_STATES:
             raise ValueError(f"initial must be one of {', '.join(INITIAL_STATES)}, got {initial!r}")
         if isinstance(green, VehicleGreen):
-            rows: Any = PeriodicRows(green, precision, tail_float32_after)
+            rows: Any = PeriodicRows(green, precision, tail_float32_after, weights)
             self.green: VehicleGreen | None = green
             offsets = green.offsets
         else:
             rows, self.green, offsets = green, getattr(green, "green", None), green.offsets
         self.rows = rows
-        self.precision = getattr(rows, "precision", precision)
+        self._static = static_rows(rows)
+        self.weights = self._static.representation
         self.n_wheels = len(offsets)
         self.offsets = np.asarray(offsets, dtype=float)
         self.n_unknowns = int(rows.n_unknowns)
@@ -284,17 +286,7 @@ class VehicleStepper:
 
     def _row_sums(self, xs: Real, first: int) -> Real:
         """``sum_m W_us[m]`` per pair for the steps of ``xs`` (the provider's convention)."""
-        t_row, t_coef, d64 = self.rows.terms(xs, first)
-        r = self.rows
-        out = np.zeros(t_row.shape[:3])
-        for k, i, j in np.ndindex(*out.shape):
-            for ell in range(t_row.shape[3]):
-                row = int(t_row[k, i, j, ell])
-                if row < 0:
-                    continue
-                w = stack_row(r.w64, r.w32, r.split, d64, row)
-                out[k, i, j] += t_coef[k, i, j, ell] * w[r.lo[ell] : r.hi[ell]].sum()
-        return out
+        return row_sums(self.rows, self._static, xs, first)
 
     def reset(self, initial: str | None = None, roughness: npt.ArrayLike = 0.0) -> None:
         """Return to t = 0 in the ``initial`` state (default: the constructor's).
@@ -474,7 +466,7 @@ class VehicleStepper:
             xs = np.concatenate([self._xs, lead[lo:hi]])
             t_row, t_coef, d64 = r.terms(xs, self.n_steps + 1)
             _advance_vehicle(
-                r.w64, r.w32, r.split, d64, t_row, t_coef, r.lo, r.hi, self._buf,
+                *self._static.arrays, d64, t_row, t_coef, r.lo, r.hi, self._buf,
                 self._istate, self._fstate, self._params, n, self.dt,
                 np.ascontiguousarray(zr[lo:hi]), np.ascontiguousarray(p0[lo:hi]),
                 np.ascontiguousarray(zw[lo:hi]), out[lo:hi], self._scratch, self._solve_work,
