@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from ..model.green_matrix import GreenMatrix
-from ..model.green_rows import PeriodicRows
+from ..model.green_rows import PeriodicRows, static_rows
 from ..model.parameters import Contact, Wheel
 from ..model.stepper import Stepper
 from ..model.vehicle_green import VehicleGreen
@@ -199,7 +199,7 @@ def vehicle_rows(green: VehicleGreen, precision: str) -> TrackRows:
     rows = PeriodicRows(green, precision)
     s = green.settings
     n_rows, n_lags = green.shape
-    stack = Stack.from_split(rows.w64, rows.w32, rows.split, n_lags)
+    stack = Stack.from_rows(static_rows(rows))
     return TrackRows(0, tuple(green.offsets), n_rows, n_lags, s.speed, s.dt,
                      green.track.sleeper.spacing, np.asarray(green.pair_index),
                      np.asarray(green.pair_shift), rows.lo, rows.hi, (stack,))  # fmt: skip
@@ -209,7 +209,7 @@ def speed_rows(rows: object, initial_speed: float) -> TrackRows:
     """Return the rows of a varying-speed provider (``model.speed_rows.SpeedRows``)."""
     r = rows  # duck-typed: the provider's arrays
     n = len(r.offsets)  # type: ignore[attr-defined]
-    stack = Stack.from_split(r.w64, r.w32, r.split, r.n_lags)  # type: ignore[attr-defined]
+    stack = Stack.from_rows(static_rows(r))
     return TrackRows(
         1, tuple(r.offsets), int(r.rows_per_bay), int(r.n_lags), float(initial_speed),  # type: ignore[attr-defined]
         float(r.dt), float(r.spacing), np.asarray(r._index), np.zeros((n, n), np.int64),  # type: ignore[attr-defined]
