@@ -50,7 +50,7 @@ from .defect_sources import (
     source_rows,
 )
 from .defects import Defect, DefectError, defects_hash, sleeper_number
-from .green_rows import PeriodicRows
+from .green_rows import PeriodicRows, static_rows
 from .green_table import _bary_weights, lobatto
 from .parameters import Track
 from .stepper import convolution_weights
@@ -137,7 +137,7 @@ class DefectRows:
         self.dt = float(inner.dt)
         self.speed_range = tuple(inner.speed_range)
         self.max_chunk = max(1, min(int(max_chunk), int(inner.max_chunk)))
-        self.w64, self.w32, self.split = inner.w64, inner.w32, inner.split
+        self.weights = static_rows(inner)  # the inner provider's static stack
         self.lo, self.hi = inner.lo, inner.hi
         self.green = getattr(inner, "green", None)
         self.precision = getattr(inner, "precision", "double")
@@ -181,7 +181,7 @@ class DefectRows:
         t_coef = np.zeros((k, u, u, n_slots))
         t_row[:, :n, :n] = t_in
         t_coef[:, :n, :n] = c_in
-        base = self.w64.shape[0] + d_in.shape[0]
+        base = self.weights.n_rows + d_in.shape[0]
         if ns:
             const = base + np.arange(ns * ns).reshape(ns, ns)
             for slot in self.slots:
