@@ -49,6 +49,7 @@ def speed_rows(
     rows_per_bay: int = DEFAULT_ROWS_PER_BAY,
     blocks: Sequence[float] = DEFAULT_BLOCKS,
     weights: str = "mixed",
+    precision: str | None = None,
     reach: float = DEFAULT_REACH_M,
     cache_dir: str | Path | None = None,
     progress: Progress | None = None,
@@ -61,6 +62,8 @@ def speed_rows(
     """
     from .green_table import green_table
 
+    if precision is not None:
+        weights = {"double": "exact"}.get(precision, precision)
     offsets = check_offsets(offsets)
     lo, hi = speed_range
     speeds = speed_grid(lo, hi, speed_step)
