@@ -271,8 +271,9 @@ def main() -> int:
              f"the path before this change; numba import alone {nb:.2f} s")  # fmt: skip
         _row("the same, kernel compiled ahead (`precompute --kernel`)", "<= 0.35 s",
              f"{aot[0]:.2f} s wall (best of 3), {aot[1]:.2f} s CPU",
-             f"{_miss(aot[0], 0.35, 'le')}; no numba import; python + numpy alone {py:.2f} s, "
-             f"`wheelrail --help` {cli:.2f} s; {built}")  # fmt: skip
+             f"wall: {_miss(aot[0], 0.35, 'le')}, CPU: {_miss(aot[1], 0.35, 'le')}; no numba "
+             f"import; bound by Python start-up: python + numpy alone {py:.2f} s, `wheelrail "
+             f"--help` {cli:.2f} s; {built.split(':')[0]}")  # fmt: skip
 
     print("\n== stepping one wheel ==")
     green, _ = gm.cached_green_matrix(track, s)
@@ -284,7 +285,8 @@ def main() -> int:
                                 sleeper=np.ascontiguousarray(green.sleeper[:, :8]))  # fmt: skip
     fixed = _step_seconds(stepper.Stepper(small, model.wheel, model.contact,
                                           initial="preloaded"), zr)  # fmt: skip
-    exact = {}
+    exact: dict[str, np.ndarray] = {}
+    rates: list[float] = []
     for label, kw in (("exact weights (the path before)", {"weights": "exact"}),
                       ("shaped16 (16-bit, error feedback)", {"weights": "shaped16"}),
                       ("float32 from lag 1", {"tail_float32_after": s.dt})):  # fmt: skip
@@ -300,13 +302,16 @@ def main() -> int:
         hist = max(cpu - fixed[1], 1e-9)
         rate = row * n / hist / 1e9
         rt_wall, rt_cpu = n * s.dt / wall, n * s.dt / cpu
+        rates.append(rate)
         _row(f"stepping, {label}", ">= 40x, force within 1e-6",
              f"{rt_wall:.1f}x real time wall, {rt_cpu:.1f}x CPU",
              f"force error {errs[0]:.1e} (12 um / 60 mm corrugation), {errs[1]:.1e} (1.5 mm x "
              f"120 mm flat, contact lost); {row / 1024:.1f} KiB per step, {rate:.1f} GB/s in the "
-             f"history sums; {_miss(rt_cpu, 40.0, 'ge')}")  # fmt: skip
+             f"history sums; CPU: {_miss(rt_cpu, 40.0, 'ge')}")  # fmt: skip
     _row("  of which the fixed cost per step (contact solve, state; an 8-lag matrix)", "",
-         f"{fixed[1] / n * 1e6:.3f} us CPU per step", "the rest is the history sum")  # fmt: skip
+         f"{fixed[1] / n * 1e6:.3f} us CPU per step",
+         f"the rest is the history sum, which reads {min(rates):.1f}-{max(rates):.1f} GB/s "
+         "whatever the row's size: bound by memory bandwidth (shared)")  # fmt: skip
 
     print("\n== two wheels (bogie, 2.5 m) ==")
     _bogie_rows(track, s)
@@ -317,11 +322,10 @@ def main() -> int:
             env = _child_env(Path(tmp) / "cache")
             wall, cpu, rss = _child([wheelrail, "report", "--quiet", "--output", tmp], env)
             stages, same = _report_details(Path(tmp))
-            ok = wall <= 40.0 and rss <= 1.5 * 1024
             _row("wheelrail report (cold cache)", "<= 40 s, 1.5 GB",
                  f"{wall:.1f} s wall, {cpu:.1f} s CPU, {rss / 1024:.2f} GB peak RSS",
-                 f"{'target met' if ok else _miss(wall, 40.0, 'le') + ' (time)'}; wall s per "
-                 f"stage: {stages}; {same}")  # fmt: skip
+                 f"wall: {_miss(wall, 40.0, 'le')}, CPU: {_miss(cpu, 40.0, 'le')}, memory: "
+                 f"{_miss(rss / 1024, 1.5, 'le')}; wall s per stage: {stages}; {same}")  # fmt: skip
             shutil.rmtree(tmp, ignore_errors=True)
 
     load1 = os.getloadavg()
