@@ -2,14 +2,15 @@
 
 ``python bench/bench_vehicle.py``: real-time factors of ``advance`` (best of
 several blocks of 4000 steps) for the single-wheel Stepper, the N-wheel stepper
-with one wheel, and with two wheels in double and mixed precision; the memory of
-the bogie's matrix file. Prints the load average: the machine is shared and
+with one wheel, and with two wheels in double and mixed precision and in "shaped16"
+weights; the memory of the bogie's matrix file. Prints the load average: the machine is shared and
 stepping is bound by memory bandwidth, so numbers vary by 2-4x.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import os
 import time
 
@@ -53,6 +54,13 @@ def main() -> None:
             bogie, w, c, initial="preloaded", precision="mixed"
         ),
     }
+    if "weights" in inspect.signature(vs.VehicleStepper).parameters:
+        cases["Stepper (1 wheel), shaped16"] = st.Stepper(
+            green, w, c, initial="preloaded", weights="shaped16"
+        )
+        cases["VehicleStepper, 2 wheels, shaped16"] = vs.VehicleStepper(
+            bogie, w, c, initial="preloaded", weights="shaped16"
+        )
     # Diagnostic, not physics: the same 4 rows per step, all from the one 32 MB matrix,
     # to separate the cost of the rows from that of a working set 4 times as large.
     one = dataclasses.replace(

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import inspect
 import json
 import os
 import resource
@@ -112,10 +113,13 @@ def _bogie_rows(track, s) -> None:  # noqa: ANN001
     model = prm.preset("uic60")
     bogie, _ = vg.cached_vehicle_green(track, s, (0.0, 2.5))
     n = 8000
-    precisions = getattr(vs, "PRECISIONS", ("double", "mixed"))
-    for precision in precisions:
-        st = vs.VehicleStepper(bogie, model.wheel, model.contact, initial="preloaded",
-                               precision=precision)  # fmt: skip
+    has_weights = "weights" in inspect.signature(vs.VehicleStepper).parameters
+    cases = [("exact weights (the path before)", {"precision": "double"}),
+             ("precision 'mixed'", {"precision": "mixed"})]  # fmt: skip
+    if has_weights:
+        cases.append(("weights 'shaped16'", {"weights": "shaped16"}))
+    for label, kw in cases:
+        st = vs.VehicleStepper(bogie, model.wheel, model.contact, initial="preloaded", **kw)
         st.advance(10)
         wall = cpu = float("inf")
         for _ in range(3):
@@ -125,9 +129,10 @@ def _bogie_rows(track, s) -> None:  # noqa: ANN001
             cpu = min(cpu, time.process_time() - c0)
             wall = min(wall, time.perf_counter() - w0)
         rt = n * s.dt / cpu
-        _row(f"two wheels, precision {precision!r}", ">= 8x",
+        _row(f"two wheels, {label}", ">= 8x",
              f"{n * s.dt / wall:.1f}x real time wall, {rt:.1f}x CPU",
-             f"{_miss(rt, 8.0, 'ge')}; 4 weight rows per step")  # fmt: skip
+             f"CPU: {_miss(rt, 8.0, 'ge')}; 4 weight rows per step: bound by memory bandwidth "
+             "as one wheel")  # fmt: skip
 
 
 def _own_matrix_rows(args, track, s, wheelrail: str, cache: Path) -> None:  # noqa: ANN001
