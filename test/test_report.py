@@ -173,3 +173,28 @@ def test_generate_report_result_fields(quick):
     data = json.loads((quick["dir"] / "validation.json").read_text())
     assert data["format"] == "wheelrail_ros/validation" and data["quick"] is True
     assert data["elapsed_s"] > 0
+
+
+def test_plotted_lines_keep_their_envelope():
+    import numpy as np
+    from matplotlib.figure import Figure
+
+    from wheelrail_ros.report import core
+
+    t = np.linspace(0.0, 1.0, 30001)
+    y = np.sin(2 * np.pi * 400 * t) + (t > 0.5) * np.exp(-((t - 0.5) / 1e-4) ** 2) * 5.0
+    fig = Figure()
+    ax = fig.subplots()
+    (line,) = ax.plot(t, y)
+    (short,) = ax.plot(t[:100], y[:100])
+    (dots,) = ax.plot(t, y, "o")
+    for ln in (line, short, dots):
+        core.envelope(ln)
+    xs, ys = line.get_data()
+    assert xs.size <= 2 * core.PLOT_BUCKETS + 2 and xs.size < t.size
+    # Every bucket's extremes, the narrow peak among them, the ends and the order kept.
+    assert ys.max() == y.max() and ys.min() == y.min()
+    assert xs[0] == t[0] and xs[-1] == t[-1] and np.all(np.diff(xs) > 0)
+    assert set(xs) <= set(t)
+    # Short lines and markers are drawn as given.
+    assert short.get_xdata().size == 100 and dots.get_xdata().size == t.size
