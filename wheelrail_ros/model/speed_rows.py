@@ -32,6 +32,7 @@ positions on the position grid, gives the constant-speed matrix rows exactly.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from typing import Any
@@ -117,7 +118,7 @@ class SpeedRows:
         Upper lag edges (s) of the blocks after the first; each block takes its
         rows at the effective speed of its middle lag. ``()``: one block at the
         speed of the last step (the plain quasi-static route).
-    weights : {"mixed", "exact", "shaped16"}
+    weights : {"shaped16", "mixed", "exact"}
         The representation of the weights (:mod:`._history`); ``"mixed"``: float32
         from ``tail_float32_after`` on.
     tail_float32_after : float
@@ -139,7 +140,7 @@ class SpeedRows:
         *,
         rows_per_bay: int = DEFAULT_ROWS_PER_BAY,
         blocks: Sequence[float] = DEFAULT_BLOCKS,
-        weights: str = "mixed",
+        weights: str = "shaped16",
         tail_float32_after: float = 0.01,
         reach: float = DEFAULT_REACH_M,
         matrices: Sequence[Real] | None = None,
@@ -170,6 +171,10 @@ class SpeedRows:
         self.lo, self.hi, self._mid = self._blocks(blocks)
         if matrices is None:
             matrices = self.build_matrices()
+        # The table's node arrays are not needed once the matrices are built: release them.
+        self.table = dataclasses.replace(
+            table, rail_nodes=table.rail_nodes[:0], sleeper_nodes=table.sleeper_nodes[:0]
+        )
         expect = (len(self.deltas) * speeds.size, self.rows_per_bay, self.n_lags)
         if len(matrices) != expect[0] or any(m.shape != expect[1:] for m in matrices):
             raise ValueError(f"matrices: expected {expect[0]} of shape {expect[1:]}")
