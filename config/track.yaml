@@ -27,6 +27,13 @@
     dt: 2.5e-05
     # Green function memory T, s (0: take the file's) (read-only)
     memory: 0.1
+    # local support defects, each X:KEY=VALUE[,KEY=VALUE...] as the CLI's --support-defect
+    # (X a sleeper position, m; e.g. ["0.6:voided", "1.2:gap=2e-4"]); empty: the periodic
+    # track (read-only)
+    support_defects: []
+    # zone of influence of the support defects, m: a wheel and a defect sleeper farther
+    # apart do not interact (read-only)
+    defect_zone: 9.0
     # wheel and unsprung mass M_w, kg
     wheel_mass: 550.0
     # static wheel load P0, N; a static_load message sets it too

@@ -47,7 +47,7 @@ def vehicle_green_for(
                 f"{exc} (wheel_offsets of {len(offsets)} wheels need a vehicle file from "
                 f"`wheelrail precompute --wheels {','.join(f'{a:g}' for a in offsets)}`)"
             ) from None
-        _check_settings(p, vehicle.settings, path)
+        check_settings(p, vehicle.settings, path)
         log.info(f"vehicle Green matrices loaded from {path}")
         return vehicle
     settings = _settings(p)
@@ -72,12 +72,13 @@ def _load_file(p: dict[str, Any], track: Any, log: Any) -> GreenMatrix:
     path = p["green_matrix_file"]
     _check_npz(path)
     green = load_green_matrix(path, track=track)
-    _check_settings(p, green.settings, path)
+    check_settings(p, green.settings, path)
     log.info(f"Green matrix loaded from {path}")
     return green
 
 
-def _check_settings(p: dict[str, Any], s: GreenMatrixSettings, path: str) -> None:
+def check_settings(p: dict[str, Any], s: GreenMatrixSettings, path: str) -> None:
+    """Refuse a matrix file whose speed, dt or memory differ from the parameters (0: any)."""
     for name, have in (("speed", s.speed), ("dt", s.dt), ("memory", s.memory)):
         want = p[name]
         if want and abs(want - have) > 1e-9 * abs(have):
@@ -157,8 +158,8 @@ def _cached(p: dict[str, Any], track: Any, log: Any) -> GreenMatrix:
 
 def speed_rows_for(
     p: dict[str, Any], offsets: list[float], vrange: tuple[float, float], track: Any, log: Any
-) -> Any:
-    """Return the row provider of a varying speed in ``vrange`` for ``offsets``.
+) -> tuple[Any, GreenMatrixSettings]:
+    """Return the row provider of a varying speed in ``vrange`` for ``offsets``, and its settings.
 
     Its matrices are built from the cached, speed-independent Green-function table
     with the settings (dt, memory, band, nodes) of ``green_matrix_file`` if one is
@@ -188,4 +189,4 @@ def speed_rows_for(
         f"Green matrices at {len(rows.speeds)} speeds in [{vrange[0]:g}, {vrange[1]:g}] m/s "
         f"for offsets {offsets} m: {rows.nbytes / 1e6:.0f} MB"
     )
-    return rows
+    return rows, settings

@@ -27,6 +27,7 @@ from rcl_interfaces.msg import (
     ParameterType,
 )
 from rclpy._rclpy_pybind11 import RCLError
+from rclpy.exceptions import ParameterUninitializedException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
@@ -47,8 +48,8 @@ class _Interrupted(BaseException):
 
 
 def _kind(default: Any) -> str:
-    if isinstance(default, list):
-        return "double array"
+    if isinstance(default, list):  # [] stands for a list of strings, [0.0] for doubles
+        return "double array" if default else "string array"
     if isinstance(default, bool):
         return "bool"
     if isinstance(default, float):
@@ -60,7 +61,7 @@ def _kind(default: Any) -> str:
 
 def _allowed(spec: Any, kind: str) -> str:
     if callable(spec):
-        return "a list of doubles (see --help)" if kind == "double array" else f"a {kind}"
+        return "a list of doubles" if kind == "double array" else "a list of strings"
     article = "an" if kind == "integer" else "a"
     if isinstance(spec, tuple) and len(spec) == 2 and not isinstance(spec[0], str):
         return f"{article} {kind} in [{spec[0]:g}, {spec[1]:g}]"
@@ -142,12 +143,25 @@ def declare_parameters(node: Node, table: ParameterTable) -> dict[str, Any]:
             desc.type = ParameterType.PARAMETER_BOOL
         elif kind == "double array":
             desc.type = ParameterType.PARAMETER_DOUBLE_ARRAY
+        elif kind == "string array":
+            desc.type = ParameterType.PARAMETER_STRING_ARRAY
         else:
             desc.type = ParameterType.PARAMETER_STRING
             if isinstance(spec, tuple):
                 desc.additional_constraints = "one of " + ", ".join(spec)
-        node.declare_parameter(name, default, desc)
-    return {name: node.get_parameter(name).value for name in table}
+        if kind == "string array" and not default:
+            # ROS 2 has no typed empty list: declared unset, read as [] (ros2 param
+            # describe still gives its type).
+            node.declare_parameter(name, Parameter.Type.STRING_ARRAY, desc)
+        else:
+            node.declare_parameter(name, default, desc)
+    values = {}
+    for name, (default, *_rest) in table.items():
+        try:
+            values[name] = node.get_parameter(name).value
+        except ParameterUninitializedException:
+            values[name] = list(default)
+    return values
 
 
 def usage(name: str, summary: str, table: ParameterTable) -> str:
@@ -169,7 +183,11 @@ def usage(name: str, summary: str, table: ParameterTable) -> str:
 
 
 def _mixed_list(args: list[str]) -> str:
-    """Return why a ``-p name:=[...]`` mixes integers and doubles (rcl refuses it), or ''."""
+    """Return why a ``-p name:=[...]`` list would be refused by rcl (with a hint), or ''.
+
+    rcl refuses lists that mix integers and doubles, and unquoted strings with a colon
+    (``[0.6:voided]``); it would log its own line first, so they are caught here.
+    """
     import yaml
 
     for flag, rule in zip(args, args[1:], strict=False):
@@ -180,11 +198,16 @@ def _mixed_list(args: list[str]) -> str:
             value = yaml.safe_load(text)
         except yaml.YAMLError:
             continue
-        if isinstance(value, list):
-            kinds = {type(v) for v in value}
-            if {int, float} <= kinds:
-                return (f"parameter {name} = {text} mixes integers and doubles, which ROS 2 "
-                        "refuses: write every number as a double, e.g. [0.0, 2.5]")  # fmt: skip
+        if not isinstance(value, list):
+            continue
+        kinds = {type(v) for v in value}
+        if {int, float} <= kinds:
+            return (f"parameter {name} = {text} mixes integers and doubles, which ROS 2 "
+                    "refuses: write every number as a double, e.g. [0.0, 2.5]")  # fmt: skip
+        if any(isinstance(v, str) and ":" in v and f'"{v}"' not in text and f"'{v}'" not in text
+               for v in value):  # fmt: skip
+            return (f"parameter {name} = {text}: ROS 2 needs each string with a colon "
+                    'quoted, e.g. ["0.6:voided"]')  # fmt: skip
     return ""
 
 

@@ -10,7 +10,7 @@ from typing import Any
 
 from ..model.stepper import CONTACT_LAWS, COUPLINGS, INITIAL_STATES
 from .lockstep import TRIGGERS
-from .wheels import MAX_WHEELS, check_wheel_offsets
+from .wheels import MAX_WHEELS, check_defect_specs, check_wheel_offsets
 
 MODES = ("timer", "lockstep")
 EXECUTORS = ("events", "single_threaded")
@@ -63,6 +63,21 @@ PARAMETERS: dict[str, tuple[Any, str, bool, Any]] = {
         (0.0, 0.01),
     ),
     "memory": (0.1, "Green function memory T, s (0: take the file's)", True, (0.0, 10.0)),
+    "support_defects": (
+        [],
+        "local support defects, each X:KEY=VALUE[,KEY=VALUE...] as the CLI's --support-defect "
+        '(X a sleeper position, m; e.g. ["0.6:voided", "1.2:gap=2e-4"]); empty: the periodic '
+        "track",
+        True,
+        check_defect_specs,
+    ),
+    "defect_zone": (
+        9.0,
+        "zone of influence of the support defects, m: a wheel and a defect sleeper farther "
+        "apart do not interact",
+        True,
+        (0.01, 1000.0),
+    ),
     "wheel_mass": (550.0, "wheel and unsprung mass M_w, kg", False, (1e-3, 1e5)),
     "static_load": (
         100e3,

@@ -8,7 +8,8 @@ One place decides which stepper the node runs:
   (also for one wheel) with the row provider the parameters need: the vehicle
   matrices of ``wheel_offsets`` (:mod:`~wheelrail_ros.model.green_rows`), the speed
   grid of ``speed_min``/``speed_max`` (:mod:`~wheelrail_ros.model.speed_rows`),
-  wrapped by the rows of the ``support_defects`` (:mod:`~wheelrail_ros.model.defect_rows`).
+  wrapped by the rows of the ``support_defects`` (:mod:`~wheelrail_ros.model.defect_rows`):
+  the correction forces of the defect sleepers are unknowns of the same step.
 
 Every refusal is a :class:`~wheelrail_ros.ros.runtime.StartupError` (one line, exit 1).
 """
@@ -21,9 +22,9 @@ from ..model import parameters as params_mod
 from ..model.parameters import Contact, Wheel
 from ..model.stepper import Stepper
 from ..model.vehicle_stepper import VehicleStepper
-from .matrix_source import green_matrix_for, speed_rows_for, vehicle_green_for
+from .matrix_source import check_settings, green_matrix_for, speed_rows_for, vehicle_green_for
 from .runtime import StartupError
-from .wheels import Wheels, check_wheel_offsets
+from .wheels import Wheels, check_defect_specs, check_wheel_offsets
 
 
 def speed_range(p: dict[str, Any]) -> tuple[float, float] | None:
@@ -49,6 +50,50 @@ def speed_range(p: dict[str, Any]) -> tuple[float, float] | None:
     return lo, hi
 
 
+def support_defects(p: dict[str, Any], track: Any) -> tuple[Any, ...]:
+    """Return the parsed and checked ``support_defects`` (empty: the periodic track)."""
+    from ..model import defect_sources, defects
+
+    specs = check_defect_specs(p["support_defects"])
+    if not specs:
+        return ()
+    try:
+        return defect_sources.check_time_domain(track, [defects.parse(s) for s in specs])
+    except defects.DefectError as exc:
+        raise StartupError(f"parameter support_defects: {exc}") from None
+
+
+def _defect_rows(inner: Any, p: dict[str, Any], track: Any, found: tuple, settings: Any,
+                 data: Any = None) -> Any:  # fmt: skip
+    """Wrap a wheels' row provider (or a VehicleGreen) in the defects' DefectRows."""
+    from ..model import defect_rows, defects
+
+    try:
+        if settings is None:
+            return defect_rows.DefectRows.for_green(inner, track, found, zone=p["defect_zone"],
+                                                    data=data)  # fmt: skip
+        s = settings
+        return defect_rows.DefectRows(
+            inner, track, found, (s.dt, s.fmax_hz, s.df_hz, int(inner.n_lags), s.nodes),
+            zone=p["defect_zone"],
+        )  # fmt: skip
+    except defects.DefectError as exc:
+        raise StartupError(f"parameter support_defects: {exc}") from None
+
+
+def _defective_single(p: dict[str, Any], track: Any, found: tuple, log: Any) -> tuple[Any, Any]:
+    """One wheel's VehicleGreen and its defect data: a defective file, or the cache."""
+    from ..model import defect_rows, vehicle_green
+
+    path = p["green_matrix_file"]
+    if not path:
+        return vehicle_green.single_wheel(green_matrix_for(p, track, log)), None
+    green, data = defect_rows.load_defective_green(path, track, found, p["defect_zone"])
+    check_settings(p, green.settings, path)
+    log.info(f"Green matrix with the support defects loaded from {path}")
+    return vehicle_green.single_wheel(green), data
+
+
 def build_wheels(p: dict[str, Any], log: Any) -> Wheels:
     """Return the node's stepper behind :class:`~wheelrail_ros.ros.wheels.Wheels`."""
     try:
@@ -66,10 +111,30 @@ def build_wheels(p: dict[str, Any], log: Any) -> Wheels:
     kwargs = {"coupling": p["coupling"], "contact_law": p["contact_law"],
               "start": p["start_position"], "initial": p["initial_state"]}  # fmt: skip
     vrange = speed_range(p)
+    found = support_defects(p, model.track)
     if vrange is not None:
-        rows = speed_rows_for(p, offsets, vrange, model.track, log)
-        stepper = VehicleStepper(rows, wheel, contact, speed=p["speed"] or vrange[0], **kwargs)
+        rows, settings = speed_rows_for(p, offsets, vrange, model.track, log)
+        laws: Any = ()
+        if found:
+            rows = _defect_rows(rows, p, model.track, found, settings)
+            laws = rows.laws
+        stepper = VehicleStepper(rows, wheel, contact, speed=p["speed"] or vrange[0],
+                                 laws=laws, **kwargs)  # fmt: skip
         return Wheels(stepper, offsets, varying=True)
+    if found:
+        if len(offsets) == 1:
+            vehicle, data = _defective_single(p, model.track, found, log)
+        elif p["green_matrix_file"]:
+            raise StartupError(
+                "support_defects with several wheels take the matrices from the cache: "
+                "leave green_matrix_file empty"
+            )
+        else:
+            vehicle, data = vehicle_green_for(p, offsets, model.track, log), None
+        rows = _defect_rows(vehicle, p, model.track, found, None, data)
+        log.info(f"support defects {', '.join(d.spec() for d in found)}: "
+                 f"{rows.n_sources} correction forces, zone {p['defect_zone']:g} m")  # fmt: skip
+        return Wheels(VehicleStepper(rows, wheel, contact, laws=rows.laws, **kwargs), offsets)
     if len(offsets) == 1:
         green = green_matrix_for(p, model.track, log)
         return Wheels(Stepper(green, wheel, contact, **kwargs), offsets)

@@ -69,6 +69,8 @@ def diagnostics_message(node: Any, wall: float) -> DiagnosticArray:
     })  # fmt: skip
     if w.varying:
         values["speed_range_m_per_s"] = "{:g},{:g}".format(*w.stepper.speed_range)
+    if w.defects:
+        values["support_defects"] = "; ".join(d.spec() for d in w.defects)
     if w.n > 1:
         values["wheel_offsets_m"] = ",".join(f"{a:g}" for a in w.offsets)
     status.values = [KeyValue(key=k, value=v) for k, v in values.items()]

@@ -61,6 +61,20 @@ def check_wheel_offsets(value: Any) -> list[float]:
     return out
 
 
+def check_defect_specs(value: Any) -> list[str]:
+    """Return the ``support_defects`` parameter as strings, or raise ValueError (the reason)."""
+    if value is None:  # -p support_defects:=[] (an empty list has no type in ROS 2)
+        return []
+    if isinstance(value, str | bytes) or not hasattr(value, "__len__"):
+        raise ValueError(
+            'it must be a list of strings X:KEY=VALUE[,KEY=VALUE...], e.g. ["0.6:voided"]'
+        )
+    items = list(value)
+    if not all(isinstance(v, str) for v in items):
+        raise ValueError(f"every support defect must be a string X:KEY=VALUE, got {items!r}")
+    return items
+
+
 def topic_prefixes(n: int) -> list[str]:
     """Topic prefix of each wheel: none for one wheel, ``wheel_<i>/`` for several."""
     return [""] if n == 1 else [f"wheel_{i}/" for i in range(n)]
@@ -80,13 +94,14 @@ class Wheels:
         self.dt = stepper.dt
         self.speed = stepper.speed
         self.start = stepper.start
+        green = getattr(stepper, "green", None)
         if self.single:
-            self.shape = (stepper.green.n_positions, stepper.green.n_lags)
-        elif varying:
-            rows = stepper.rows
-            self.shape = (getattr(rows, "rows_per_bay", 0), rows.n_lags)
-        else:
-            self.shape = stepper.green.shape
+            self.shape = (green.n_positions, green.n_lags)
+        elif green is not None and hasattr(green, "shape"):
+            self.shape = green.shape
+        else:  # a row provider (a varying speed, support defects)
+            self.shape = (getattr(stepper.rows, "rows_per_bay", 0), stepper.rows.n_lags)
+        self.defects = getattr(getattr(stepper, "rows", None), "defects", ())
 
     # -- state -----------------------------------------------------------------------
     @property
