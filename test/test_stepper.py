@@ -505,7 +505,9 @@ def test_kernel_compiled_ahead_equals_jit_and_needs_no_numba(cheap, model, tmp_p
         f"s = gm.GreenMatrixSettings(**{CHEAP_KW!r})\n"
         f"g = gm.load_green_matrix({str(matrix)!r}, m.track, s)\n"
         "r = stepper.Stepper(g, m.wheel, m.contact, weights='shaped16').advance(200)\n"
-        "print('numba' in sys.modules, r['force'][-1])\n"
+        "from wheelrail_ros import cli\n"
+        "cli.build_parser()\n"  # every command's start-up: imports no numba and no scipy
+        "print('numba' in sys.modules or 'scipy' in sys.modules, r['force'][-1])\n"
     )
     env = {**os.environ, "WHEELRAIL_CACHE_DIR": str(tmp_path)}
     done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
@@ -514,3 +516,7 @@ def test_kernel_compiled_ahead_equals_jit_and_needs_no_numba(cheap, model, tmp_p
     assert numba_loaded == "False"
     ref = make(cheap, model, weights="shaped16").advance(200)["force"][-1]
     assert float(force) == ref
+    from wheelrail_ros.cli import _defects
+    from wheelrail_ros.model import defect_sources
+
+    assert _defects.DEFAULT_ZONE == defect_sources.DEFAULT_ZONE

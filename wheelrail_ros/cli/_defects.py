@@ -15,11 +15,13 @@ import numpy as np
 from ._options import add_support_defect_option
 from ._util import CLIError, positive_float
 
+# model.defect_sources.DEFAULT_ZONE, m, as a literal: building the parser must not import
+# the model (scipy, numba: 1.5 s of every command's start-up); test_stepper holds them equal.
+DEFAULT_ZONE = 9.0
+
 
 def add_options(group: Any, *, simulate: bool = True) -> None:
     """Add ``--support-defect`` (repeatable) and ``--defect-zone``."""
-    from ..model.defect_sources import DEFAULT_ZONE
-
     add_support_defect_option(group)
     group.add_argument(
         "--defect-zone",
