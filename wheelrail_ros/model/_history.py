@@ -9,7 +9,7 @@ representations (``REPRESENTATIONS``):
     every weight a float64;
 ``"mixed"``
     a float64 head and a float32 tail (the FMU's ``precision="mixed"``);
-``"shaped16"`` (the default of the steppers)
+``"shaped16"`` (the fast option of the steppers)
     the lags below 3.2 ms (the peak of the row) and the last two lags in float64;
     the lags between as 16-bit integers times a per-row power of two, rounded with
     second-order error feedback along the lags (:func:`shaped16_rows`). The

@@ -194,13 +194,16 @@ class Stepper:
         Also convolve the sleeper matrix for the displacement of the sleeper
         nearest the contact point (NaN otherwise); it costs about a third more
         per step.
-    weights : {"shaped16", "exact", "mixed"}
-        How the convolution weights are held (:mod:`._history`). ``"shaped16"``
-        (default): the lags below 3.2 ms and the last two in float64, the others
-        16-bit with second-order error feedback, the contact force within a few
-        1e-7 of the exact weights at a quarter of the bytes per step. ``"exact"``:
-        every weight float64. ``"mixed"``: float64 up to ``tail_float32_after``,
-        float32 after (the FMU's ``precision="mixed"``).
+    weights : {"exact", "shaped16", "mixed"}
+        How the convolution weights are held (:mod:`._history`). ``"exact"``
+        (default): every weight float64. ``"shaped16"``: the lags below 3.2 ms and
+        the last two in float64, the others 16-bit with second-order error
+        feedback: a quarter of the bytes per step (about 3x faster where stepping
+        is bound by memory bandwidth), the contact force within 2.1e-7 of the
+        exact weights at dt = 25 us even over a wheel flat that lifts the wheel
+        off (the error grows with dt: 4.6e-6 at 0.1 ms); the FMU built with
+        ``--precision shaped16`` holds the same rows. ``"mixed"``: float64 up to
+        ``tail_float32_after``, float32 after (the FMU's ``precision="mixed"``).
     tail_float32_after : float, optional
         The lag time (s) from which ``"mixed"`` stores float32; giving it implies
         ``weights="mixed"`` (:func:`round_tail` gives the same doubles).
