@@ -155,15 +155,15 @@ def test_cache_reuses_and_extends(track, tmp_path, monkeypatch):
     monkeypatch.setattr(gt, "node_receptance", spy)
     small = {**CHEAP, "memory": 0.005}
     a = gt.green_table(track, reach=0.6, cache_dir=tmp_path, **small)
-    assert calls == [[0, 1]]
-    b = gt.green_table(track, reach=0.6, cache_dir=tmp_path, **small)
-    assert calls == [[0, 1]]  # the time table came from the file
+    assert calls == [[0, 1, 2]]  # bay pairs 0..1 for the reach, and one spare
+    b = gt.green_table(track, reach=1.2, cache_dir=tmp_path, **small)
+    assert calls == [[0, 1, 2]]  # the time table came from the file (the spare covers 1.2 m)
     np.testing.assert_array_equal(a.rail_nodes, b.rail_nodes)
     c = gt.green_table(track, reach=1.5, cache_dir=tmp_path, **small)
-    assert calls == [[0, 1], [2, 3]]  # only the missing bay pairs
-    np.testing.assert_array_equal(c.rail_nodes[:2], a.rail_nodes)
+    assert calls == [[0, 1, 2], [3, 4]]  # only the missing bay pairs (and a spare)
+    np.testing.assert_array_equal(c.rail_nodes[:3], a.rail_nodes)
     d = gt.green_table(track, reach=1.5, cache_dir=tmp_path, **{**small, "dt": 2e-4})
-    assert calls == [[0, 1], [2, 3]]  # a new dt: the receptances came from the file
+    assert calls == [[0, 1, 2], [3, 4]]  # a new dt: the receptances came from the file
     assert d.n_lags == 26
     peak = np.abs(c.rail_nodes).max()
     np.testing.assert_allclose(d.rail_nodes[:, 1], c.rail_nodes[:, 2], rtol=0, atol=1e-12 * peak)

@@ -76,6 +76,9 @@ Progress = Callable[[str, float], None]
 TABLE_FORMAT = "wheelrail_ros/green-table"
 RECEPTANCE_FORMAT = "wheelrail_ros/node-receptance"
 TABLE_VERSION = 2
+SPARE_PAIRS = 1
+"""Bay pairs the cached table holds beyond the reach asked for: with them a speed up to
+``(P + 1) d / T`` (30 m/s for the default 24 m/s, 0.1 s) needs no extension."""
 
 
 def lobatto(n: int, length: float) -> Real:
@@ -428,7 +431,8 @@ def green_table(
     table (``table-*.wrgm``, per those and dt, memory), both in the checked,
     mapped container of :mod:`~wheelrail_ros.model.matrix_file` written through
     :func:`~wheelrail_ros.model.cache.atomic_write`. Each holds bay pairs
-    0..P; a larger ``reach`` extends both by the missing bay pairs only.
+    0..P; a larger ``reach`` extends both by the missing bay pairs only. A table made
+    or extended here holds :data:`SPARE_PAIRS` bay pairs more than the reach asks for.
     ``cache_dir`` defaults to :func:`~wheelrail_ros.model.green_matrix.default_cache_dir`.
     """
     from .green_matrix import default_cache_dir
@@ -450,6 +454,7 @@ def green_table(
     if cached is not None and cached["rail"].shape[0] > last:
         return GreenTable(track, float(dt), float(fmax_hz), float(df_hz), int(nodes),
                           cached["rail"], cached["sleeper"])  # fmt: skip
+    last += SPARE_PAIRS  # a somewhat faster wheel later reuses the table as it is
     key_r, meta_r = _key(RECEPTANCE_FORMAT, **band)
     path_r = directory / f"node-receptance-{key_r}.wrgm"
     rec = _load(path_r, meta_r, ("rail", "sleeper"))
