@@ -301,10 +301,9 @@ def test_bogie_matrices_and_file(bogie, tmp_path):
         np.testing.assert_array_equal(a, b)
     with pytest.raises(gm.GreenMatrixFileError, match="stale, computed for offsets"):
         vg.load_vehicle_green(path, offsets=(0.0, 2.4))
-    single.save(tmp_path / "single.wrgm")  # a single-wheel file (format v2) is one wheel
-    assert vg.load_vehicle_green(tmp_path / "single.wrgm").offsets == (0.0,)
-    with pytest.raises(gm.GreenMatrixFileError, match="stale, computed for offsets"):
-        vg.load_vehicle_green(tmp_path / "single.wrgm", offsets=(0.0, 2.5))
+    single.save(tmp_path / "single.npz")  # a single-wheel file is not a vehicle file
+    with pytest.raises(gm.GreenMatrixFileError, match="foreign"):
+        vg.load_vehicle_green(tmp_path / "single.npz")
 
 
 def test_bogie_mean_deflection_and_precision(bogie, model):

@@ -323,15 +323,17 @@ def load_vehicle_green(
     v1 = meta.get("format") == V1_FORMAT_NAME
     if v1:
         meta = {**meta, "version": 1}
+    if not v1 and "vehicle" not in meta:  # callers make the cross matrices from such a file
+        raise GreenMatrixFileError(
+            f"{where}: foreign file (format {meta.get('format')!r} without cross matrices: "
+            "a single-wheel Green matrix)"
+        )
     file_track, file_settings = checked_parameters(meta, where)
     try:
         if v1:
             section = meta
-        elif "vehicle" in meta:
+        else:
             section = meta["vehicle"]
-        else:  # a single-wheel file: one wheel at 0
-            section = {"offsets": [0.0], "reach_m": 1.0, "keys": [[0.0, 0.0]], "pair_index": [[0]],
-                       "pair_shift": [[0]], "dropped_max_abs": 0.0}  # fmt: skip
         file_offsets = check_offsets(section["offsets"])
         keys = [tuple(float(v) for v in k) for k in section["keys"]]
         index = np.array(section["pair_index"], dtype=np.int64)
