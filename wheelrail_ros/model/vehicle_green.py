@@ -415,6 +415,11 @@ def cached_vehicle_green(
             single, offsets, reach=reach, cache_dir=directory, progress=progress
         )
 
+    if path.is_file():  # a hit is silent, as before (the single-wheel matrix logs its own)
+        try:
+            return load_vehicle_green(path, track, settings, offsets), path
+        except GreenMatrixFileError:
+            pass  # load_or_compute says why it recomputes
     vehicle, _ = cache.load_or_compute(
         path,
         load=lambda p: load_vehicle_green(p, track, settings, offsets),
