@@ -23,7 +23,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ._green_kernels import _basis
-from ._stepper_kernel import _jit
+from ._stepper_kernel import _jit, _jit_sum
 
 Real = npt.NDArray[np.float64]
 _SNAP = 1e-12  # as the Green table's kernels: a position at a sleeper within round-off
@@ -86,7 +86,7 @@ def _weights_into(row: Real, dt: float, out: Real) -> None:
     out[n - 1] = c * (2.0 * row[n - 1] + row[n - 2])
 
 
-@_jit
+@_jit_sum
 def _dot_rows(rail1: Real, sl1: Real, kind: int, q: int, basis: Real, row: Real) -> None:
     """``row[m] = table[q, m] . basis`` for every lag (the sleeper's, or the rail's minus it)."""
     for m in range(row.size):
@@ -100,7 +100,7 @@ def _dot_rows(rail1: Real, sl1: Real, kind: int, q: int, basis: Real, row: Real)
         row[m] = g
 
 
-@_jit
+@_jit_sum
 def _dynamic_rows(
     xs: Real, n_lags: int, offsets: Real, spos: Real, src_sl: npt.NDArray[np.int64],
     src_kind: npt.NDArray[np.int64], rail1: Real, sl1: Real, nodes: Real, weights: Real,
@@ -114,7 +114,8 @@ def _dynamic_rows(
     Row r of ``d64`` gets stack number ``first_row + r`` in every slot of ``slots``
     (they tile the lags) of ``t_row``/``t_coef``, pairs (i, N + s) and (N + s, i).
     ``lbuf`` (N, len(xs), 2, nodes) and ``cbuf`` (N, len(xs), 2) are scratch for the
-    positions' bases.
+    positions' bases. Returns the number of rows, or -1 if a row is not finite (a
+    load beyond the tables' reach: the caller raises).
     """
     n_wheels = offsets.size
     n_src = src_sl.size
@@ -141,6 +142,9 @@ def _dynamic_rows(
                             row[m] = _combo(rail1, sl1, kind, m, x, xs_, ks, lbuf, cbuf, i, now)
                     else:
                         _dot_rows(rail1, sl1, kind, q - 1, lbuf[i, now, v], row)
+                    for m in range(n_lags):
+                        if not math.isfinite(row[m]):
+                            return -1
                     _weights_into(row, dt, d64[count])
                     for slot in slots:
                         t_row[k, i, n_wheels + s, slot] = first_row + count
@@ -168,6 +172,9 @@ def _dynamic_rows(
                             g += sl1[q - 1, m, c] * lbuf[i, p, v, c]
                     row[m] = g
                 if near:
+                    for m in range(n_lags):
+                        if not math.isfinite(row[m]):
+                            return -1
                     _weights_into(row, dt, d64[count])
                     for slot in slots:
                         t_row[k, n_wheels + s, i, slot] = first_row + count

@@ -140,6 +140,7 @@ class DefectRows:
         self.weights = static_rows(inner)  # the inner provider's static stack
         self.lo, self.hi = inner.lo, inner.hi
         self.green = getattr(inner, "green", None)
+        self._d64: Real | None = None
         self.precision = getattr(inner, "precision", "double")
 
     @classmethod
@@ -187,22 +188,30 @@ class DefectRows:
             for slot in self.slots:
                 t_row[:, n:, n:, slot] = const[None]
                 t_coef[:, n:, n:, slot] = 1.0
-        dyn = np.empty((2 * k * n * ns, nt))
+        # One buffer, kept between calls: the inner rows, the constant rows, then this
+        # chunk's rows, written in place (no copy of the chunk's rows).
+        fixed = d_in.shape[0] + ns * ns
+        need = fixed + 2 * k * n * ns
+        if self._d64 is None or self._d64.shape[0] < need:
+            self._d64 = np.empty((need, nt))
+        d64 = self._d64
+        d64[: d_in.shape[0]] = d_in
+        d64[d_in.shape[0] : fixed] = self._const
         xs = np.ascontiguousarray(xs, dtype=float)
         nn = self.nodes.size
         count = _dynamic_rows(
             xs, nt, np.asarray(self.offsets, dtype=float), self.sleeper_positions.astype(float),
             self.sources.sleeper, self.sources.kind, self.rail_table, self.sleeper_table,
             self.nodes, self.node_weights, float(self.track.sleeper.spacing), self.zone,
-            self.dt, base + ns * ns, t_row, t_coef, self.slots, dyn,
+            self.dt, base + ns * ns, t_row, t_coef, self.slots, d64[fixed:],
             np.empty((n, xs.size, 2, nn)), np.empty((n, xs.size, 2)), np.empty(nt),
         )  # fmt: skip
-        if not np.all(np.isfinite(dyn[:count])):
+        if count < 0:
             raise ValueError(
                 f"a wheel came within the zone of influence ({self.zone:g} m) of a defect "
                 "sleeper beyond the defect tables' reach; this is a bug, please report it"
             )
-        return t_row, t_coef, np.concatenate([d_in, self._const, dyn[:count]])
+        return t_row, t_coef, d64[: fixed + count]
 
     def __getattr__(self, name: str) -> Any:
         # Anything else a caller asks of a provider (its table, speed grid...) is the inner's.
