@@ -248,6 +248,7 @@ def test_cli_simulate_and_files(script, cache, tmp_path) -> None:  # noqa: ANN00
         (["0:gap=0"], "gap must be > 0 m"),
         (["0:ballast.stiffness_z=-1"], "must be >= 0"),
         (["0:voided", "--defect-zone", "0"], "--defect-zone"),
+        (["0:voided", "--defect-zone", "1e9"], "--defect-zone 1e+09: beyond 60 m"),
         (["0:voided", "--sleeper-displacement"], "not available with --support-defect"),
         (["2e6:voided"], "beyond +-1e+06 m"),
         (["x:voided"], "is not a number"),

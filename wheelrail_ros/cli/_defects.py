@@ -51,6 +51,7 @@ def rows_for(args: argparse.Namespace, track: Any, vehicle: Any, data: Any = Non
     found = checked(args, track)
     if not found:
         return None
+    memory_check(args, vehicle.shape[1], vehicle.settings.nodes)
     try:
         return defect_rows.DefectRows.for_green(
             vehicle, track, found, zone=args.defect_zone, data=data
@@ -59,12 +60,28 @@ def rows_for(args: argparse.Namespace, track: Any, vehicle: Any, data: Any = Non
         raise CLIError(f"--support-defect: {exc}") from None
 
 
+def memory_check(args: argparse.Namespace, n_lags: int, nodes: int) -> None:
+    """Refuse a zone whose defect tables would not fit (exit 2, naming --defect-zone)."""
+    from ..model.defect_rows import MAX_ZONE_M
+    from ._guards import check_memory
+
+    if args.defect_zone > MAX_ZONE_M:
+        raise CLIError(
+            f"--defect-zone {args.defect_zone:g}: beyond {MAX_ZONE_M:g} m (at 9.6 m the "
+            "truncation error is already 1e-4 of a void's effect; docs/defects.md)"
+        )
+    bays = int(args.defect_zone / 0.3) + 2  # generous: a bay of 0.3 m
+    check_memory(f"--defect-zone {args.defect_zone:g}", 16.0 * bays * n_lags * nodes,
+                 f"defect tables of {bays} bays x {n_lags} lags")  # fmt: skip
+
+
 def wrap(args: argparse.Namespace, track: Any, inner: Any, settings: Any) -> Any:
     """Wrap a (varying-speed) row provider in the defects' :class:`DefectRows`."""
     from ..model import defect_rows, defects
 
     found = checked(args, track)
     s = settings
+    memory_check(args, int(inner.n_lags), s.nodes)
     try:
         return defect_rows.DefectRows(
             inner, track, found, (s.dt, s.fmax_hz, s.df_hz, int(inner.n_lags), s.nodes),
@@ -162,6 +179,7 @@ def run_precompute(args: argparse.Namespace, model: Any, settings: Any) -> int:
     from ._util import file_size_mb, progress_bar
 
     found = checked(args, model.track)
+    memory_check(args, settings.shape(model.track.sleeper.spacing)[1], settings.nodes)
     if args.wheels is not None and len(args.wheels) > 1 and args.output is not None:
         raise CLIError("-o with --wheels and --support-defect: not supported; use the cache")
     start = time.perf_counter()

@@ -56,6 +56,8 @@ from .parameters import Track
 from .stepper import convolution_weights
 
 Real = npt.NDArray[np.float64]
+#: Largest zone of influence accepted, m.
+MAX_ZONE_M = 60.0
 
 
 class DefectRows:
@@ -101,6 +103,11 @@ class DefectRows:
             isinstance(zone, (int, float)) and math.isfinite(zone) and zone > 0.0
         ):
             raise DefectError(f"the zone of influence must be a distance > 0 m, got {zone!r}")
+        if zone > MAX_ZONE_M:
+            raise DefectError(
+                f"the zone of influence {zone:g} m is beyond {MAX_ZONE_M:g} m (its tables grow "
+                "with it; at 9.6 m the truncation error is already 1e-4 of a void's effect)"
+            )
         dt, _, _, n_lags, nodes = settings
         if int(inner.n_lags) != int(n_lags) or not math.isclose(inner.dt, dt, rel_tol=1e-12):
             raise ValueError("the defect rows were made for another dt or memory than the rows")
