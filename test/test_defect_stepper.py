@@ -295,3 +295,30 @@ def test_any_speed_and_two_wheels(cache) -> None:  # noqa: ANN001
     regular = P0 * defects.receptance(TRACK, [0.0], 0.0, 0.0)[0].real
     w_lead, w_trail = out2["rail_displacement"][:, 0], out2["rail_displacement"][:, 1]
     assert w_trail.max() > 1.5 * regular and w_lead.max() < 1.2 * regular
+
+
+def test_gap_ballast_pushes_and_never_pulls(cache) -> None:  # noqa: ANN001
+    """The gap's ballast force ``[k_g (z - G) + c_g z']_+``: a fast lift-off leaves it."""
+    from wheelrail_ros.model.coupled_contact import SourceLaw, _piecewise, _solve_law
+
+    k, c, gap, dt = 7e7, 8e4, 1e-3, 1e-4
+    params = SourceLaw(stiffness=-k, damping=-c, gap=gap, gap_stiffness=k,
+                       gap_damping=c).params()  # fmt: skip
+    # z = 1.1 mm > G, but rising 1 m/s: the closed ballast would pull 73 kN
+    force, slope = _piecewise(1.1e-3, 1.2e-3, params, dt)
+    assert force == pytest.approx(-k * 1.1e-3 - c * (1.1e-3 - 1.2e-3) / dt, rel=1e-12)
+    assert slope == pytest.approx(-k - c / dt, rel=1e-12)
+    # the scalar solve takes the open side there, and the closed one when it pushes
+    for prev, side in ((1.2e-3, 3), (1.0e-3, 2)):
+        free = 1.1e-3 + 1e-12 * _piecewise(1.1e-3, prev, params, dt)[0]
+        p, where = _solve_law(free, 1e-12, params, prev, dt)
+        assert where == side
+        assert p == pytest.approx(_piecewise(free - 1e-12 * p, prev, params, dt)[0], rel=1e-9)
+    # in a run: the ballast under a 0.2 mm gap never pulls (force from the law's own rate)
+    green = _green(cache, 24.0, 2e-4, 0.02, 2000.0)
+    _, out, rows = _run(green, [defects.Defect(0.0, gap=2e-4)], 500, -1.2, cache=cache)
+    r = rows.receivers(out)
+    z, force = r["sleeper_displacement"][:, 0], r["correction_force"][:, 0]
+    b = TRACK.ballast
+    ballast = b.stiffness_z * z + b.damping_z * np.diff(z, prepend=z[0]) / 2e-4 - force
+    assert (z > 2e-4).sum() > 50 and ballast[1:].min() > -1e-6 * P0  # (step 0: no rate here)

@@ -51,8 +51,8 @@ def _piecewise(delta: float, prev: float, params: Real, dt: float) -> tuple[floa
     """Return force and slope of the piecewise-linear law (``LAW_PIECEWISE``) at ``delta``.
 
     ``P = P_ref + k (delta - delta_ref) + c (delta - delta_prev) / dt``, and while
-    ``delta > gap`` also ``+ k_gap (delta - gap) + c_gap (delta - delta_prev) / dt``;
-    two-sided (no clipping), for the correction forces of local support defects.
+    ``delta > gap`` also ``+ [k_gap (delta - gap) + c_gap (delta - delta_prev) / dt]_+``:
+    the gap's contact (a hanging sleeper on its ballast) pushes and never pulls.
     """
     p = (
         params[_P_PREF]
@@ -61,8 +61,10 @@ def _piecewise(delta: float, prev: float, params: Real, dt: float) -> tuple[floa
     )
     slope = params[_P_KLIN] + params[_P_DAMP] / dt
     if delta > params[_P_GAP]:
-        p += params[_P_KGAP] * (delta - params[_P_GAP]) + params[_P_DGAP] * (delta - prev) / dt
-        slope += params[_P_KGAP] + params[_P_DGAP] / dt
+        extra = params[_P_KGAP] * (delta - params[_P_GAP]) + params[_P_DGAP] * (delta - prev) / dt
+        if extra > 0.0:
+            p += extra
+            slope += params[_P_KGAP] + params[_P_DGAP] / dt
     return p, slope
 
 
@@ -80,10 +82,13 @@ def _solve_law(
     delta = (free - compliance * alpha) / (1.0 + compliance * beta)
     if delta <= params[_P_GAP]:
         return alpha + beta * delta, 1
+    open_p = alpha + beta * delta
     d2 = params[_P_DGAP] / dt
     alpha -= params[_P_KGAP] * params[_P_GAP] + d2 * prev
     beta += params[_P_KGAP] + d2
     delta = (free - compliance * alpha) / (1.0 + compliance * beta)
+    if params[_P_KGAP] * (delta - params[_P_GAP]) + d2 * (delta - prev) < 0.0:
+        return open_p, 3  # past the gap but the contact would pull: it is open
     return alpha + beta * delta, 2
 
 
@@ -278,9 +283,10 @@ class SourceLaw:
     step-to-step rate ``(w_n - w_{n-1}) / dt``, the force is::
 
         P = p_ref - stiffness (w - w_ref) - damping dw/dt
-            - [w < -gap] (gap_stiffness (w + gap) + gap_damping dw/dt)
+            + [w < -gap] [-(gap_stiffness (w + gap) + gap_damping dw/dt)]_+
 
-    two-sided (no clipping). With every gap term 0 it is linear; a gap makes it
+    the gap's term a contact that pushes, never pulls (a hanging sleeper meeting its
+    ballast). With every gap term 0 it is linear; a gap makes it
     piecewise linear, switching where ``w = -gap``. The stepper solves it together
     with the wheels' contact laws (``LAW_PIECEWISE``: the solver's deflection is
     ``delta = -w``, so ``w < -gap`` is ``delta > gap``).

@@ -32,8 +32,8 @@ through the correction forces and is not truncated by the memory.
 
 The laws are :class:`~.coupled_contact.SourceLaw` (the stepper's backward-difference
 rates). A **gap** ``G`` (a hanging sleeper) removes the regular ballast's force and
-puts the gap ballast's ``k_g (z - G) + c_g z'`` back while ``z > G`` (two-sided:
-while closed the ballast could also pull).
+puts the gap ballast's ``[k_g (z - G) + c_g z']_+`` back while ``z > G`` (it pushes
+and never pulls).
 
 **Zone of influence.** A wheel and a defect sleeper farther apart than ``zone``
 (default :data:`DEFAULT_ZONE`, m) do not interact: their rows are dropped. The
@@ -118,7 +118,7 @@ def source_laws(track: Track, defects: Sequence[Defect]) -> DefectSourceSet:
 
     Ballast: ``R = -(dk z + dc z')`` with the changes of the ballast's spring and
     damper; a gap G removes the regular ballast (``k_r z + c_r z'``) and puts the gap
-    ballast's ``k_g (z - G) + c_g z'`` back while ``z > G`` (``k_g, c_g`` the
+    ballast's ``[k_g (z - G) + c_g z']_+`` back while ``z > G`` (``k_g, c_g`` the
     overridden or regular ballast below it). Pad: ``R = -(dk u + dc u')`` on the
     compression ``u = w - z``. Rates are the stepper's backward differences.
     """
