@@ -232,3 +232,35 @@ def test_cli_refusals(tmp_path, capsys):
     ):
         assert cli.main(["fmu", *argv, "-o", out]) == 2, argv
         assert message in capsys.readouterr().err, argv
+
+
+def test_libcosim_runs_the_speed_fmu(rows, workdir):
+    """OSP libcosim: the speed set as an initial value (26 m/s, not a grid speed), held."""
+    pytest.importorskip("libcosimpy")
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+    from libcosimpy.CosimSlave import CosimLocalSlave
+
+    path = _build(rows, workdir / "cosim.fmu")
+    log_output_level(CosimLogLevel.WARNING)
+    ex = CosimExecution.from_step_size(step_size=int(round(2 * DT * 1e9)))
+    slave = ex.add_local_slave(CosimLocalSlave(fmu_path=str(path), instance_name="track"))
+    refs = {v.name.decode(): v.reference for v in ex.slave_variables(slave)}
+    assert ex.real_initial_value(slave, refs["speed"], 27.0)
+    observer = CosimObserver.create_last_value()
+    ex.add_observer(observer)
+    force, position = [], []
+    for _ in range(80):
+        assert ex.step()
+        f, x = observer.last_real_values(slave, [refs["contact_force"], refs["position"]])
+        force.append(f)
+        position.append(x)
+    py = VehicleStepper(rows, WHEEL, CONTACT, initial="preloaded", speed=27.0)
+    res = py.advance(160, speed=np.full(160, 27.0))
+    expected = res["force"][1::2, 0]
+    err = np.max(np.abs(np.array(force) - expected)) / np.max(expected)
+    assert err <= RTOL, f"libcosim vs VehicleStepper: {err:.3g}"
+    # one advance sums the 160 trapezoids at once, the FMU per doStep: round-off apart
+    np.testing.assert_allclose(position, res["position"][1::2, 0], rtol=1e-13)
+    assert abs(position[-1] - 27.0 * 160 * DT) < 1e-9
