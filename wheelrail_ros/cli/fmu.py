@@ -228,6 +228,8 @@ def _run_fmu(args: argparse.Namespace) -> int:
         )
     model = parameters.load(spec)
     output = _output_path(args.output, "WheelRailTrack.fmu")
+    if args.wheels is not None and len(args.wheels) > 9:
+        raise CLIError(f"--wheels: an FMU takes up to 9 wheels, got {len(args.wheels)}")
     start = time.perf_counter()
     if args.speed_range is not None:
         return _run_speed(args, model, output, start)
