@@ -316,5 +316,19 @@ def test_cli_fmu_wheels(bogie, tmp_path, capsys):
     assert {"wheel_0.contact_force", "wheel_1.contact_force"} <= names
     assert cli.main(["fmu", "--green", str(vfile), "--wheels", "0,3", "-o", str(out)]) == 2
     assert "stale" in capsys.readouterr().err
+    # a single-wheel file: the cross matrices are made from it (cached)
+    single = tmp_path / "single.npz"
+    compute_green_matrix(parameters.preset("uic60").track, CHEAP).save(single)
+    os.environ["WHEELRAIL_CACHE_DIR"], old = str(tmp_path / "cache"), os.environ.get(
+        "WHEELRAIL_CACHE_DIR")
+    try:
+        assert cli.main(["fmu", "--green", str(single), "--wheels", "0,2.5", "-q", "-o",
+                         str(out)]) == 0  # fmt: skip
+    finally:
+        if old is None:
+            del os.environ["WHEELRAIL_CACHE_DIR"]
+        else:
+            os.environ["WHEELRAIL_CACHE_DIR"] = old
+    assert "2 wheels at 0,2.5 m" in capsys.readouterr().out
     assert cli.main(["fmu", "--wheels", "0,-2.5", "-o", str(out)]) == 2
     assert "offsets must be finite and >= 0" in capsys.readouterr().err

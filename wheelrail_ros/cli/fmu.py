@@ -340,11 +340,17 @@ def _vehicle_file(args: argparse.Namespace) -> Any:
     from ..model import green_matrix, vehicle_green
 
     try:
-        return vehicle_green.load_vehicle_green(args.green, offsets=args.wheels)
-    except green_matrix.GreenMatrixFileError as exc:
-        if "stale" in str(exc):
-            raise CLIError(f"--green {args.green}: {exc}") from None
+        vehicle = vehicle_green.load_vehicle_green(args.green)
+    except green_matrix.GreenMatrixFileError:
+        return None  # another kind of file: read (and refused if bad) as a single wheel's
+    if len(vehicle.offsets) == 1:
         return None  # a single-wheel file: the cross matrices are made from it
+    if tuple(vehicle.offsets) != tuple(args.wheels):
+        raise CLIError(
+            f"--green {args.green}: stale, computed for offsets {list(vehicle.offsets)}, "
+            f"not {list(args.wheels)}"
+        )
+    return vehicle
 
 
 def _vehicle_matrix(args: argparse.Namespace, matrix: Any, wheels: tuple[float, ...]) -> Any:
