@@ -303,7 +303,7 @@ def build_fmu(
                 f"an FMU for several wheels takes 2 to {MAX_WHEELS} wheels, got "
                 f"{len(green.offsets)} (one wheel: give its GreenMatrix)"
             )
-        rows = vehicle_rows(green, "double" if precision == "float64" else precision)
+        rows = vehicle_rows(green, precision)
     else:  # a varying-speed row provider (model.speed_rows.SpeedRows)
         if len(green.offsets) > MAX_WHEELS:
             raise ValueError(f"an FMU takes up to {MAX_WHEELS} wheels, got {len(green.offsets)}")
@@ -405,14 +405,16 @@ def _default_precision(source: object) -> str:
     """Return the representation the Python stepper for ``source`` uses by default."""
     import inspect
 
+    from ..model import green_rows
     from ..model.stepper import Stepper
 
+    names = {v: k for k, v in _WEIGHTS.items()}
     if isinstance(source, VehicleGreen):
-        return "float64"  # PeriodicRows(precision="double")
-    if hasattr(source, "speeds"):
-        return {"double": "float64"}.get(source.precision, source.precision)  # type: ignore[attr-defined]
-    weights = inspect.signature(Stepper).parameters["weights"].default
-    return {v: k for k, v in _WEIGHTS.items()}[weights]
+        return names.get(getattr(green_rows, "DEFAULT_WEIGHTS", "exact"), "float64")
+    if hasattr(source, "speeds"):  # a provider brings its own rows
+        rows = getattr(source, "weights", None)
+        return names.get(getattr(rows, "representation", "exact"), "float64")
+    return names[inspect.signature(Stepper).parameters["weights"].default]
 
 
 def _per_wheel(name: str, value: object, kind: type, n: int) -> list:

@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from ..model.green_matrix import GreenMatrix
-from ..model.green_rows import PeriodicRows, static_rows
+from ..model.green_rows import PeriodicRows
 from ..model.parameters import Contact, Wheel
 from ..model.stepper import Stepper
 from ..model.vehicle_green import VehicleGreen
@@ -194,26 +194,37 @@ def single_wheel_rows(green: GreenMatrix, weights: str, tail_float32_after: floa
                      np.array([n_lags]), stacks)  # fmt: skip
 
 
+def _provider_stack(provider: object) -> Stack:
+    """Return the provider's static stack: its ``weights`` (WeightRows) or ``w64, w32, split``."""
+    rows = getattr(provider, "weights", None)
+    if rows is not None and hasattr(rows, "head"):
+        return Stack.from_rows(rows)
+    return Stack.from_split(provider.w64, provider.w32, provider.split,  # type: ignore[attr-defined]
+                            int(provider.n_lags))  # type: ignore[attr-defined]  # fmt: skip
+
+
 def vehicle_rows(green: VehicleGreen, precision: str) -> TrackRows:
-    """Return the rows of ``VehicleStepper(green, ..., precision=...)`` (``PeriodicRows``)."""
-    rows = PeriodicRows(green, precision)
+    """Return the rows of ``VehicleStepper(green, ...)`` in ``precision`` (``PeriodicRows``)."""
+    if precision == "mixed":
+        rows = PeriodicRows(green, "mixed")
+    else:
+        rows = PeriodicRows(green, weights={"float64": "exact"}.get(precision, precision))
     s = green.settings
     n_rows, n_lags = green.shape
-    stack = Stack.from_rows(static_rows(rows))
     return TrackRows(0, tuple(green.offsets), n_rows, n_lags, s.speed, s.dt,
                      green.track.sleeper.spacing, np.asarray(green.pair_index),
-                     np.asarray(green.pair_shift), rows.lo, rows.hi, (stack,))  # fmt: skip
+                     np.asarray(green.pair_shift), rows.lo, rows.hi,
+                     (_provider_stack(rows),))  # fmt: skip
 
 
 def speed_rows(rows: object, initial_speed: float) -> TrackRows:
     """Return the rows of a varying-speed provider (``model.speed_rows.SpeedRows``)."""
     r = rows  # duck-typed: the provider's arrays
     n = len(r.offsets)  # type: ignore[attr-defined]
-    stack = Stack.from_rows(static_rows(r))
     return TrackRows(
         1, tuple(r.offsets), int(r.rows_per_bay), int(r.n_lags), float(initial_speed),  # type: ignore[attr-defined]
         float(r.dt), float(r.spacing), np.asarray(r._index), np.zeros((n, n), np.int64),  # type: ignore[attr-defined]
-        np.asarray(r.lo), np.asarray(r.hi), (stack,), np.asarray(r._mid),  # type: ignore[attr-defined]
+        np.asarray(r.lo), np.asarray(r.hi), (_provider_stack(r),), np.asarray(r._mid),  # type: ignore[attr-defined]
         np.asarray(r.speeds, dtype=float),  # type: ignore[attr-defined]
     )  # fmt: skip
 
