@@ -58,7 +58,7 @@ def _track_fmu(rows, model, vehicle, tmp: Path):  # noqa: ANN001, ANN202
     try:
         path = build_fmu(rows, tmp / "WheelRailTrack.fmu",
                          wheel=Wheel(vehicle.unsprung_mass, vehicle.static_load),
-                         contact=model.contact)  # fmt: skip
+                         contact=model.contact, initial_speed=V0)  # fmt: skip
     except (TypeError, ValueError, AttributeError) as exc:
         print("no track FMU for a speed range:", exc)
         return None

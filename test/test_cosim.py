@@ -256,3 +256,65 @@ def test_cli_bad_input_exit_2(green_file, capsys, argv, match):
 def test_cli_missing_green_file(tmp_path, capsys):
     assert cli_cosim.main(["--green", str(tmp_path / "none.npz")]) == 2
     assert capsys.readouterr().err.count("\n") == 1
+
+
+# ------------------------------------------------------------------ braking over FMI (issue 20)
+
+
+@pytest.mark.parametrize("coupling,order", [("wheel", "jacobi"), ("displacement", "gauss-seidel")])
+def test_braking_over_fmi_equals_in_process(workdir, vehicle_fmu, coupling, order):
+    """QuarterVehicle.fmu on the varying-speed track FMU, its speed input driven per step."""
+    from wheelrail_ros.fmi.braking import cosimulate_braking_fmi, sampled_profile
+    from wheelrail_ros.model.braking import cosimulate_braking
+    from wheelrail_ros.model.excitation import Sine
+    from wheelrail_ros.model.speed_profile import SpeedProfile
+    from wheelrail_ros.model.speed_simulation import speed_rows
+
+    model = parameters.preset("uic60")
+    profile = SpeedProfile.constant_acceleration(24.0, -1.5, 0.05)
+    rows = speed_rows(model.track, CHEAP, (0.0,), profile.range(0.05), cache_dir=workdir)
+    path = workdir / "TrackSpeed.fmu"
+    if not path.exists():
+        build_fmu(rows, path, wheel=Wheel(VEHICLE.unsprung_mass, P0), contact=model.contact,
+                  initial_speed=24.0)  # fmt: skip
+    samples = sampled_profile(Sine(wavelength=0.06, amplitude=12e-6), -0.5, 2.0, 2.5e-4)
+    kw = dict(speed=profile, coupling=coupling, order=order, contact=model.contact)
+    a = cosimulate_braking(rows, VEHICLE, 0.05, 4e-4, excitation=samples, start_at_rest=True,
+                           **kw)  # fmt: skip
+    b = cosimulate_braking_fmi(rows, VEHICLE, 0.05, 4e-4, track_fmu=path, profile=samples,
+                               vehicle_fmu=vehicle_fmu, **kw)  # fmt: skip
+    assert a.stable and b.stable and np.ptp(a.force) > 0.02 * P0
+    assert np.max(np.abs(a.force - b.force)) < 1e-9 * P0
+
+
+def test_cli_braking_fmi_and_hostile(tmp_path):
+    """``wheelrail cosim --acceleration`` as a user runs it (the installed script)."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    env = {**os.environ, "WHEELRAIL_CACHE_DIR": str(tmp_path)}
+    script = str(Path(sys.executable).parent / "wheelrail")
+
+    def run(*argv):
+        return subprocess.run([script, "cosim", *argv], capture_output=True, text=True,
+                              timeout=600, env=env)  # fmt: skip
+
+    r = run("--acceleration", "-1.5", "--case", "corrugation", "--coupling", "wheel", "--memory",
+            "0.01", "--duration", "0.02", "--step", "1e-3", "--fmi", "--json", "-q")  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(r.stdout)
+    assert doc["fmi"] is True and doc["acceleration_m_s2"] == -1.5
+    assert doc["speed_range_m_s"] == pytest.approx([24.0 - 1.5 * 0.02, 24.0])
+    assert doc["runs"][0]["stable"] is True and doc["runs"][0]["error"] < 1e-3
+    for argv, match in [
+        (["--acceleration", "-1.5", "--duration", "20"], "stops at t = 16 s"),
+        (["--acceleration", "nan"], "must be finite"),
+        (["--acceleration", "-1", "--vehicle", "bogie"], "quarter vehicle only"),
+        (["--acceleration", "-1", "--green", str(tmp_path / "g.npz")], "one speed"),
+        (["--acceleration", "-1", "--step", "1.1e-5"], "whole multiple"),
+    ]:
+        r = run(*argv)
+        assert r.returncode == 2 and match in r.stderr, (argv, r.stderr)
+        assert r.stderr.count("\n") == 1 and "Traceback" not in r.stderr

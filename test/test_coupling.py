@@ -176,7 +176,8 @@ def test_braking_quarter_vehicle_in_process(tmp_path):
         run = cosimulate_braking(rows, VEHICLE, 0.1, sub * DT, coupling="wheel", **kw)
         errors.append(run.error_against(ref))
     assert errors[1] < errors[0] < 1e-3
-    # the contact point went where the profile says: x = V0 t + a t^2 / 2
+    # the contact point went where the profile says, x = V0 t + a t^2 / 2, to the stepper's
+    # trapezoid from the last step's chord speed: a dt^2 / 4 per communication step
     from wheelrail_ros.model.bogie_coupling import StepperTrack, run_master
     from wheelrail_ros.model.braking import PythonQuarter
 
@@ -185,7 +186,8 @@ def test_braking_quarter_vehicle_in_process(tmp_path):
     side = PythonQuarter(VEHICLE, 4 * DT, True, track.stepper.wheel_displacement)
     run_master(track, side, VEHICLE.static_load, 250, 4, 4 * DT, coupling="wheel",
                order="jacobi", speed=lambda t: float(profile.speed(t)))  # fmt: skip
-    assert track.stepper.lead_position == pytest.approx(24.0 * 0.1 - 0.75 * 0.1**2, abs=1e-9)
+    chord = 250 * 1.5 * DT**2 / 4
+    assert abs(track.stepper.lead_position - (24.0 * 0.1 - 0.75 * 0.1**2)) < 1.01 * chord
     with pytest.raises(ValueError, match="outside the range"):
         cosimulate_braking(rows, VEHICLE, 0.1, DT,
                            speed=SpeedProfile.constant_acceleration(24.0, -3.0, 0.1))  # fmt: skip

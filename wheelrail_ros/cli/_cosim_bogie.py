@@ -15,7 +15,7 @@ import time
 from typing import Any
 
 from ._util import CLIError, progress_bar
-from .cosim import FLAT_BAYS, FLAT_DEPTH, FLAT_LENGTH, _guard_duration, check_steps, matrix, report
+from .cosim import _guard_duration, case_excitation, check_steps, matrix, report
 
 DEFAULT_DURATION = 0.25  # s: the flat 2.1 m ahead reaches the trailing wheel at 0.19 s
 
@@ -43,7 +43,6 @@ def _vehicle_green(args: argparse.Namespace, offsets: tuple[float, ...]) -> Any:
 def run_bogie(args: argparse.Namespace, bogie: Any) -> int:
     """Run the bogie case of ``wheelrail cosim``: the reference and a run per ``--step``."""
     from ..model import bogie_coupling, parameters
-    from ..model.excitation import Indentation
 
     steps = args.step or [1e-4]
     duration = DEFAULT_DURATION if args.duration is None else args.duration
@@ -53,9 +52,7 @@ def run_bogie(args: argparse.Namespace, bogie: Any) -> int:
     dt = green.settings.dt
     check_steps(steps, dt, duration)
     contact = parameters.preset("uic60").contact
-    excitation = None
-    if args.case == "flat":
-        excitation = Indentation(FLAT_DEPTH, FLAT_LENGTH, FLAT_BAYS * green.track.sleeper.spacing)
+    excitation = case_excitation(args.case, green.track.sleeper.spacing)
     start = time.perf_counter()
     reference = bogie_coupling.monolithic_bogie(green, bogie, duration, excitation, contact)
     if not reference.stable:

@@ -35,6 +35,8 @@ from ._util import (
 Subparsers = Any  # argparse's _SubParsersAction (private type)
 
 FLAT_DEPTH, FLAT_LENGTH, FLAT_BAYS = 0.35e-3, 0.06, 3.5  # the flat at mid span, 3 bays ahead
+CORRUGATION = (0.06, 12e-6)  # wavelength, amplitude, m
+CASES = ("smooth", "flat", "corrugation")
 
 DESCRIPTION = (
     "Co-simulate a quarter vehicle (sprung mass, primary suspension, wheel) with the track "
@@ -43,13 +45,20 @@ DESCRIPTION = (
     "vehicle owns the wheel, sends z_u, takes P) or wheel (the track owns the wheel, the "
     "vehicle sends the load M_u g + F_s); orders jacobi or gauss-seidel (vehicle first). "
     "Case smooth: a smooth rail; flat: a 0.35 mm x 60 mm indentation (wheel flat) at mid "
-    "span 3 bays ahead. SI units, positive downward. Errors are max |P - P_ref| / P0 at the "
-    "communication points; a diverging run is stopped and reported as unstable."
+    "span 3 bays ahead; corrugation: 60 mm / 12 um. --vehicle bogie: two wheels 2.5 m apart "
+    "on the two-wheel track; --acceleration: braking or traction. SI units, positive "
+    "downward. Errors are max |P - P_ref| / P0 at the communication points; a diverging run "
+    "is stopped and reported as unstable."
 )
 
 
 def _configure(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--case", choices=("smooth", "flat"), default="smooth", help="excitation")
+    p.add_argument("--case", choices=CASES, default="smooth",
+                   help="excitation: smooth rail, a 0.35 mm x 60 mm dip 2.1 m ahead, or a "
+                        "60 mm / 12 um corrugation")  # fmt: skip
+    p.add_argument("--acceleration", type=float, default=None, metavar="A",
+                   help="m/s^2 (braking: < 0): the quarter vehicle at the speed --speed + A t, "
+                        "on the speed rows of its range from the cache (issue 20)")  # fmt: skip
     p.add_argument(
         "--step",
         type=positive_float,
@@ -129,6 +138,17 @@ def check_steps(steps: Sequence[float], dt: float, duration: float) -> float:
     return duration
 
 
+def case_excitation(case: str, spacing: float) -> Any:
+    """Return the rail irregularity of ``--case`` (None for a smooth rail)."""
+    from ..model.excitation import Indentation, Sine
+
+    if case == "flat":
+        return Indentation(FLAT_DEPTH, FLAT_LENGTH, FLAT_BAYS * spacing)
+    if case == "corrugation":
+        return Sine(wavelength=CORRUGATION[0], amplitude=CORRUGATION[1])
+    return None
+
+
 def _finite_or_none(value: float | None) -> float | None:
     return None if value is None or not math.isfinite(value) else float(value)
 
@@ -136,9 +156,14 @@ def _finite_or_none(value: float | None) -> float | None:
 def _run_cosim(args: argparse.Namespace) -> int:
     from ..model import coupling, parameters
     from ..model.bogie import Bogie, load_any_vehicle
-    from ..model.excitation import Indentation
 
     vehicle = load_any_vehicle(args.vehicle)
+    if args.acceleration is not None:
+        if isinstance(vehicle, Bogie):
+            raise CLIError("--acceleration runs the quarter vehicle only, not --vehicle bogie")
+        from ._cosim_braking import run_braking
+
+        return run_braking(args, vehicle)
     if isinstance(vehicle, Bogie):
         from ._cosim_bogie import run_bogie
 
@@ -150,9 +175,7 @@ def _run_cosim(args: argparse.Namespace) -> int:
     dt = green.settings.dt
     duration = check_steps(steps, dt, 0.12 if args.duration is None else args.duration)
     contact = parameters.preset("uic60").contact
-    excitation = None
-    if args.case == "flat":
-        excitation = Indentation(FLAT_DEPTH, FLAT_LENGTH, FLAT_BAYS * green.track.sleeper.spacing)
+    excitation = case_excitation(args.case, green.track.sleeper.spacing)
     start = time.perf_counter()
     reference = coupling.monolithic(green, vehicle, duration, excitation, contact)
     if not reference.stable:

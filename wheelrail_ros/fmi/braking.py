@@ -96,10 +96,8 @@ def cosimulate_braking_fmi(
             write_profile_csv(profile_file, profile)
         try:
             slaves.append(Slave(extract(str(track_fmu), unzipdir=str(tmp_path / "t")), "track"))
-            if v is not None:
-                slaves[0].set(initial_speed=v(0.0))
             track = FMUTrack(slaves[0], (0.0,), wheel, contact, coupling == "wheel",
-                             profile_file, profile)  # fmt: skip
+                             profile_file, profile, None if v is None else v(0.0))  # fmt: skip
             z0 = float(track.outputs()["wheel_displacement"][0])
             slaves.append(Slave(extract(str(vehicle_fmu), unzipdir=str(tmp_path / "v")), "car"))
             side = FMUQuarter(slaves[1], vehicle, coupling, z0)

@@ -99,12 +99,14 @@ class FMUTrack:
 
     ``offsets``: the vehicle's wheel offsets (the FMU's ``wheel_<i>.offset`` must match;
     one wheel: the single-wheel FMU's unprefixed names). ``speed`` in :meth:`advance`
-    goes to the FMU's ``speed`` input with its derivative.
+    goes to the FMU's ``speed`` input with its derivative (an FMU built for a speed
+    range; ``initial_speed`` is the speed input at initialization).
     """
 
     def __init__(self, slave: Slave, offsets: tuple[float, ...], wheel: Wheel,
                  contact: Contact, wheel_inside: bool, profile: str,
-                 excitation: Excitation | None) -> None:  # fmt: skip
+                 excitation: Excitation | None,
+                 initial_speed: float | None = None) -> None:  # fmt: skip
         self.slave, self.excitation, self.n = slave, excitation, len(offsets)
         names = slave.vr
         built = sum(1 for i in range(10) if _wheel(i, "contact_force") in names) or 1
@@ -125,6 +127,8 @@ class FMUTrack:
         slave.set(coupling=0 if wheel_inside else 1, initial_state=1, contact_law=0,
                   start_position=0.0, profile_file=profile, **per_wheel)  # fmt: skip
         slave.fmu.enterInitializationMode()
+        if initial_speed is not None:  # a varying-speed FMU: its history is at this speed
+            slave.set(speed=initial_speed)
         for i in range(self.n):
             slave.set(**{self.name(i, "static_load"): wheel.static_load,
                          self.name(i, "irregularity"): 0.0,

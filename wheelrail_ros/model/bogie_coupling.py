@@ -156,9 +156,8 @@ class StepperTrack:
         else:
             z, rate = wheel_displacement[None, :], slope[None, :]
             kwargs["wheel_displacement"] = z + rate * tau[:, None]
-        if speed is not None:  # the contact point of v + a tau, integrated exactly
-            x0 = self.stepper.lead_position
-            kwargs["position"] = x0 + speed[0] * tau + 0.5 * speed[1] * tau * tau
+        if speed is not None:  # the stepper integrates it (trapezoid), as the track FMU
+            kwargs["speed"] = speed[0] + speed[1] * tau
         r = self.stepper.advance(sub, **kwargs)
         gap = r["rail_displacement"][-1] + r["roughness"][-1] - r["wheel_displacement"][-1]
         return bool(np.any(r["force"] == 0.0)), gap
