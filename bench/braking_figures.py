@@ -58,7 +58,7 @@ def _track_fmu(rows, model, vehicle, tmp: Path):  # noqa: ANN001, ANN202
     try:
         path = build_fmu(rows, tmp / "WheelRailTrack.fmu",
                          wheel=Wheel(vehicle.unsprung_mass, vehicle.static_load),
-                         contact=model.contact, initial_speed=V0)  # fmt: skip
+                         contact=model.contact, initial_speed=V0, precision="mixed")  # fmt: skip
     except (TypeError, ValueError, AttributeError) as exc:
         print("no track FMU for a speed range:", exc)
         return None
@@ -80,7 +80,7 @@ def main(out: Path) -> None:
                      "acceleration_m_s2": A, "duration_s": DURATION,
                      "corrugation": [WAVELENGTH, AMPLITUDE]}  # fmt: skip
     t0 = time.perf_counter()
-    rows = ss.speed_rows(model.track, settings, (0.0,), profile.range(DURATION))
+    rows = ss.speed_rows(model.track, settings, (0.0,), profile.range(DURATION), weights="mixed")
     numbers["rows_s"] = time.perf_counter() - t0
     corrugation = Sine(wavelength=WAVELENGTH, amplitude=AMPLITUDE)
     kw = dict(speed=profile, excitation=corrugation, contact=model.contact)

@@ -272,11 +272,12 @@ def test_braking_over_fmi_equals_in_process(workdir, vehicle_fmu, coupling, orde
 
     model = parameters.preset("uic60")
     profile = SpeedProfile.constant_acceleration(24.0, -1.5, 0.05)
-    rows = speed_rows(model.track, CHEAP, (0.0,), profile.range(0.05), cache_dir=workdir)
+    rows = speed_rows(model.track, CHEAP, (0.0,), profile.range(0.05), cache_dir=workdir,
+                      weights="mixed")  # fmt: skip
     path = workdir / "TrackSpeed.fmu"
     if not path.exists():
         build_fmu(rows, path, wheel=Wheel(VEHICLE.unsprung_mass, P0), contact=model.contact,
-                  initial_speed=24.0)  # fmt: skip
+                  initial_speed=24.0, precision="mixed")  # fmt: skip
     samples = sampled_profile(Sine(wavelength=0.06, amplitude=12e-6), -0.5, 2.0, 2.5e-4)
     kw = dict(speed=profile, coupling=coupling, order=order, contact=model.contact)
     a = cosimulate_braking(rows, VEHICLE, 0.05, 4e-4, excitation=samples, start_at_rest=True,

@@ -1,7 +1,8 @@
 """``wheelrail cosim --acceleration A``: the quarter vehicle braking (or accelerating).
 
 The speed is ``--speed`` (default 24 m/s) + A t; the track is the one-wheel stepper on
-the speed rows of the run's speed range (from the cache, dt 25 us, ``--memory``), the
+the speed rows of the run's speed range (from the cache, dt 25 us, ``--memory``; weights
+"mixed", float64 to 10 ms and a float32 tail, which the track FMU mirrors), the
 reference :func:`~wheelrail_ros.model.braking.monolithic_braking`, the runs
 :func:`~wheelrail_ros.model.braking.cosimulate_braking` or, with ``--fmi``,
 ``QuarterVehicle.fmu`` on the track FMU with a ``speed`` input
@@ -20,6 +21,7 @@ from .cosim import _guard_duration, case_excitation, check_steps, report
 
 DT = 25e-6
 PROFILE_SPACING = 2.5e-4  # m
+WEIGHTS = "mixed"  # float64 to 10 ms, a float32 tail: the representation the track FMU mirrors
 
 
 def run_braking(args: argparse.Namespace, vehicle: Any) -> int:
@@ -46,7 +48,8 @@ def run_braking(args: argparse.Namespace, vehicle: Any) -> int:
     )
     with progress_bar(args.quiet or args.json, "speed rows") as progress:
         rows = speed_simulation.speed_rows(model.track, settings, (0.0,),
-                                           profile.range(duration), progress=progress)  # fmt: skip
+                                           profile.range(duration), weights=WEIGHTS,
+                                           progress=progress)  # fmt: skip
     excitation = case_excitation(args.case, model.track.sleeper.spacing)
     samples = None
     if excitation is not None:
@@ -85,7 +88,7 @@ def _fmi_runs(rows: Any, vehicle: Any, duration: float, steps: list, samples: An
     with tempfile.TemporaryDirectory(prefix="wheelrail-cosim-") as tmp:
         track_fmu = fmu_build.build_fmu(
             rows, Path(tmp) / "WheelRailTrack.fmu", contact=kw["contact"], initial_speed=v0,
-            wheel=Wheel(vehicle.unsprung_mass, vehicle.static_load),
+            wheel=Wheel(vehicle.unsprung_mass, vehicle.static_load), precision=WEIGHTS,
         )  # fmt: skip
         vehicle_fmu = build_vehicle_fmu(Path(tmp) / "QuarterVehicle.fmu", vehicle)
         return [cosimulate_braking_fmi(rows, vehicle, duration, h, track_fmu=track_fmu,
