@@ -297,7 +297,8 @@ def test_cli_bogie_json(single, tmp_path):
     ]:
         r = _cosim(tmp_path, "--vehicle", "bogie", "--green", str(path), *argv)
         assert r.returncode == 2 and match in r.stderr, r.stderr
-        assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr
+        errors = [line for line in r.stderr.splitlines() if "error:" in line]
+        assert len(errors) == 1 and "Traceback" not in r.stderr  # (and cache log lines)
     r = _cosim(tmp_path, "--vehicle", str(tmp_path / "none.yaml"))
     assert r.returncode == 2 and "cannot read" in r.stderr
 

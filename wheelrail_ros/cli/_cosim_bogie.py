@@ -28,10 +28,16 @@ def _vehicle_green(args: argparse.Namespace, offsets: tuple[float, ...]) -> Any:
         if args.memory is not None:
             raise CLIError("--memory sets the cached matrix; a --green file has its own")
         try:
-            return vehicle_green.load_vehicle_green(args.green, offsets=offsets)
+            found = vehicle_green.load_vehicle_green(args.green)
         except GreenMatrixFileError as exc:
             if "foreign file" not in str(exc):
                 raise CLIError(f"--green: {exc}") from None
+            found = None  # a single-wheel matrix file (an older format)
+        if found is not None and len(found.offsets) > 1:
+            if tuple(found.offsets) != tuple(offsets):
+                raise CLIError(f"--green: {args.green} is for wheels at {list(found.offsets)} m, "
+                               f"the bogie's are at {list(offsets)} m")  # fmt: skip
+            return found
     green = matrix(args)  # a single-wheel file, or the cached default matrix
     with progress_bar(args.quiet or args.json, "vehicle matrices") as progress:
         vehicle, _ = vehicle_green.cached_vehicle_green(
