@@ -228,7 +228,6 @@ def test_cli_refusals(tmp_path, capsys):
         (["--speed-range", "20"], "VMIN,VMAX"),
         (["--speed-range", "20,30", "--speed", "31"], "outside --speed-range"),
         (["--speed-step", "1"], "--speed-step needs --speed-range"),
-        (["--speed-range", "20,30", "--precision", "shaped16"], "shaped16 is for one speed"),
     ):
         assert cli.main(["fmu", *argv, "-o", out]) == 2, argv
         assert message in capsys.readouterr().err, argv

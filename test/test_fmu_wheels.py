@@ -138,7 +138,7 @@ def inputs(n, coupling):
 
 
 def run_both(version, unzipdir, vehicle, *, coupling, initial, law="hertz", sub=1,
-             precision="double"):  # fmt: skip
+             precision="double", weights=None):  # fmt: skip
     """Step the FMU (held inputs, `sub` dt per step) and VehicleStepper on the same inputs."""
     n = N_STEPS
     zr, p0, zw = inputs(n, coupling)
@@ -165,7 +165,8 @@ def run_both(version, unzipdir, vehicle, *, coupling, initial, law="hertz", sub=
         loss.append([drv.loss(i) for i in range(2)])
     drv.close()
     py = VehicleStepper(vehicle, list(WHEELS), list(CONTACTS), coupling=coupling,
-                        initial=initial, contact_law=law, precision=precision)  # fmt: skip
+                        initial=initial, contact_law=law, precision=precision,
+                        weights=weights)  # fmt: skip
     res = py.advance(n, roughness=zr_h, static_load=p0_h if coupling == "wheel" else None,
                      wheel_displacement=zw_h)  # fmt: skip
     got = np.array(got).reshape(len(got), len(outs), 2)
@@ -297,6 +298,13 @@ def test_mixed_precision_equals_the_stepper(bogie, workdir):
     path = _strict_build(bogie, workdir / "mixed.fmu", precision="mixed")
     unzipdir = Path(extract(path, unzipdir=workdir / "mixed"))
     run_both(2, unzipdir, bogie, coupling="wheel", initial="preloaded", precision="mixed")
+
+
+def test_shaped16_equals_the_stepper(bogie, workdir):
+    """VehicleStepper(weights="shaped16"): int16 weight rows with error feedback."""
+    path = _strict_build(bogie, workdir / "shaped16.fmu", precision="shaped16")
+    unzipdir = Path(extract(path, unzipdir=workdir / "shaped16"))
+    run_both(2, unzipdir, bogie, coupling="wheel", initial="preloaded", weights="shaped16")
 
 
 def test_build_refusals(bogie, tmp_path):

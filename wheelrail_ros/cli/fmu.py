@@ -129,8 +129,8 @@ def _configure(p: argparse.ArgumentParser) -> None:
         help="how the weight rows are held, as the Python stepper's weights=: float64 (exact, "
         "the default), mixed (lags from 10 ms on in float32, Stepper(tail_float32_after=0.01); "
         "with --wheels VehicleStepper(precision='mixed')) or shaped16 (int16 with error "
-        "feedback beyond 3.2 ms, Stepper(weights='shaped16'); one wheel). With --speed-range "
-        "the default is mixed, as the varying-speed stepper's",
+        "feedback beyond 3.2 ms, Stepper(weights='shaped16')). With --speed-range the "
+        "default is shaped16, as the varying-speed stepper's (SpeedRows)",
     )
     p.add_argument(
         "--coupling", choices=("wheel", "displacement"), default=None,
@@ -296,8 +296,6 @@ def _run_speed(args: argparse.Namespace, model: Any, output: Path, start: float)
     if args.green is not None:
         raise CLIError("--green holds one speed; with --speed-range the matrices come from the "
                        "track's Green-function table (drop --green)")  # fmt: skip
-    if args.precision == "shaped16":
-        raise CLIError("--precision shaped16 is for one speed; use float64 or mixed")
     lo, hi = args.speed_range
     v0 = lo if args.speed is None else args.speed
     if not lo <= v0 <= hi:
@@ -311,10 +309,11 @@ def _run_speed(args: argparse.Namespace, model: Any, output: Path, start: float)
     estimate = 8.0 * speeds.size * (2 * len(offsets) - 1) * sr.DEFAULT_ROWS_PER_BAY * n_lags
     what = f"{speeds.size} speeds x {2 * len(offsets) - 1} offsets of Green matrices"
     check_memory(f"--speed-step {step:g}", estimate, what)
-    precision = "double" if args.precision == "float64" else "mixed"
+    weights = {"float64": "exact", None: "shaped16"}.get(args.precision, args.precision)
+    precision = weights  # the varying-speed stepper's default: shaped16
     with progress_bar(args.quiet, "green table") as progress:
         rows = speed_simulation.speed_rows(model.track, settings, offsets, (lo, hi),
-                                           speed_step=step, precision=precision,
+                                           speed_step=step, weights=weights,
                                            progress=progress)  # fmt: skip
     out = fmu_build.build_fmu(
         rows, output, wheel=model.wheel, contact=model.contact, profile=args.profile,
