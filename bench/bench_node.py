@@ -92,6 +92,38 @@ def lockstep(client, matrix, steps_per_request, n_requests, executor):
         proc.wait(20)
 
 
+def lockstep_batch(client, matrix, steps_per_row, rows_per_batch, n_batches, executor):
+    """Round trips of lockstep_batch: rows_per_batch rows of steps_per_row steps each."""
+    from std_msgs.msg import Float64MultiArray
+
+    proc = start_node({"green_matrix_file": matrix, "stepping_mode": "lockstep",
+                       "executor": executor})
+    answers = []
+    sub = client.create_subscription(Float64MultiArray, "contact_force_batch", answers.append,
+                                     QOS)
+    pub = client.create_publisher(Float64MultiArray, "lockstep_batch", QOS)
+    try:
+        assert wait(client, lambda: client.count_subscribers("lockstep_batch") > 0
+                    and client.count_publishers("contact_force_batch") > 0, 60)
+        wait(client, lambda: False, 1.0)
+        dt, times, row = 25e-6, [], 0
+        for k in range(1, n_batches + 1):
+            data = []
+            for _ in range(rows_per_batch):
+                row += 1
+                data += [row * steps_per_row * dt, 100e3]
+            t0 = time.perf_counter()
+            pub.publish(Float64MultiArray(data=data))
+            assert wait(client, lambda k=k: len(answers) >= k, 10)
+            times.append(time.perf_counter() - t0)
+        return times
+    finally:
+        client.destroy_subscription(sub)
+        client.destroy_publisher(pub)
+        proc.terminate()
+        proc.wait(20)
+
+
 def timer_mode(client, matrix, seconds):
     proc = start_node({"green_matrix_file": matrix, "stepping_mode": "timer",
                        "diagnostics_period": 1.0})
@@ -124,6 +156,8 @@ def main():
     ap.add_argument("--client-executor", choices=("events", "single_threaded"),
                     default="events")
     ap.add_argument("--no-timer", action="store_true", help="skip the timer-mode run")
+    ap.add_argument("--batch", type=int, default=0, metavar="K",
+                    help="also K rows per lockstep_batch message (events executor)")
     ap.add_argument("--node-env", action="append", default=[], metavar="KEY=VALUE",
                     help="environment of the node only, e.g. FASTDDS_BUILTIN_TRANSPORTS=UDPv4")
     args = ap.parse_args()
@@ -148,6 +182,15 @@ def main():
             print(f"  node executor {kind:15s}: median {median * 1e3:.3f} ms, best "
                   f"{min(times) * 1e3:.3f} ms per round trip -> {1 / median:.0f} round "
                   f"trips/s, {sim / median:.2f}x real time")
+        if args.batch:
+            times = []
+            for _ in range(args.rounds):
+                times += lockstep_batch(client, str(path), args.steps, args.batch,
+                                        max(1, args.requests // args.batch), "events")
+            median = statistics.median(times)
+            print(f"lockstep_batch: {len(times)} round trips of {args.batch} rows of "
+                  f"{args.steps} steps: median {median * 1e3:.3f} ms -> "
+                  f"{args.batch / median:.0f} rows/s, {args.batch * sim / median:.2f}x real time")
         if args.no_timer:
             return
         rtf = timer_mode(client, str(path), args.seconds)

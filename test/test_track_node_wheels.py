@@ -275,3 +275,46 @@ def test_a_single_wheel_matrix_file_is_refused_for_two_wheels(executable, vehicl
     assert proc.returncode == 1 and "wheelrail precompute --wheels 0,2.5" in proc.stderr, \
         proc.stderr
     assert proc.stderr.count("\n") == 1
+
+
+def test_a_lockstep_batch_carries_many_steps_in_one_message(bogie, vehicle):
+    # Displacement coupling: 40 rows (t_k, z_0, z_1) in one std_msgs/Float64MultiArray;
+    # one answer with every row's forces, equal to 40 single requests (the batch stepper).
+    from std_msgs.msg import Float64MultiArray
+
+    green, path = vehicle
+    node = bogie(matrix=path, coupling="displacement")
+    node.wait_ready("wheel_displacement")
+    answers = []
+    node.subs.append(node.client.create_subscription(Float64MultiArray, "contact_force_batch",
+                                                     answers.append, QOS))  # fmt: skip
+    assert node.wait_for(lambda: node.client.count_subscribers("lockstep_batch") > 0)
+    node.wait_for(lambda: False, 0.5)
+    batch = VehicleStepper(green, MODEL.wheel, MODEL.contact, coupling="displacement",
+                           initial="preloaded")
+    z0 = batch.wheel_displacement
+    block, n_rows, dt = 3, 40, CHEAP.dt
+    t = np.arange(1, n_rows + 1) * block * dt
+    z = z0 + 10e-6 * np.sin(np.arange(1, n_rows + 1)[:, None] * [0.5, 0.8])
+    node.publish(Float64MultiArray, "lockstep_batch",
+                 Float64MultiArray(data=list(np.c_[t, -z].ravel())))  # z up
+    bad = np.c_[t[::-1] + 1.0, -z].ravel()  # times that go down: refused, counted
+    node.publish(Float64MultiArray, "lockstep_batch", Float64MultiArray(data=list(bad)))
+    assert node.wait_for(lambda: answers and node.diagnostic("rejected_inputs") == "1"), \
+        node.output()
+    rows = np.array(answers[0].data).reshape(n_rows, 7)
+    path_z = np.vstack([z0, z])
+    ramp = (np.arange(1, block + 1) / block)[:, None]
+    per_step = np.concatenate([a + (b - a) * ramp for a, b in zip(path_z[:-1], path_z[1:],
+                                                                   strict=True)])  # fmt: skip
+    out = batch.advance(wheel_displacement=per_step)
+    np.testing.assert_allclose(rows[:, 0], t, atol=1e-12)
+    for i in range(2):
+        np.testing.assert_allclose(rows[:, 1 + 3 * i], out["force"][block - 1 :: block, i],
+                                   rtol=1e-9)
+        np.testing.assert_allclose(rows[:, 2 + 3 * i],
+                                   -out["rail_displacement"][block - 1 :: block, i], rtol=1e-9)
+        np.testing.assert_allclose(rows[:, 3 + 3 * i], -z[:, i], rtol=1e-12)
+    # The per-wheel topics give the state at the last row only.
+    assert [len(f) for f in node.forces] == [1, 1]
+    assert "times must increase" in node.output()

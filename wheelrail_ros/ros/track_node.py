@@ -80,10 +80,11 @@ from rclpy.clock import ClockType
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
-from std_msgs.msg import Float64, Header
+from std_msgs.msg import Float64, Float64MultiArray, Header
 
 from ..model.excitation import ExcitationError, Profile
 from ..model.parameters import ParameterError
+from . import batch
 from . import conversions as conv
 from .lockstep import StepGatherer
 from .runtime import StartupError, check_value, declare_parameters, run, usage
@@ -108,13 +109,14 @@ class _Job:
     varying speed; None: the matrix's constant speed).
     """
 
-    __slots__ = ("n", "done", "wheel", "load", "lead", "lockstep")
+    __slots__ = ("n", "done", "wheel", "load", "lead", "lockstep", "batch")  # batch: Batch
 
     def __init__(self, n: int, wheel: Any, load: Any, lockstep: bool,
-                 lead: tuple[float, float] | None = None) -> None:  # fmt: skip
+                 lead: tuple[float, float] | None = None, batch: Any = None) -> None:  # fmt: skip
         self.n, self.done = n, 0
         self.wheel, self.load, self.lead = wheel, load, lead
         self.lockstep = lockstep
+        self.batch = batch  # the rows of a lockstep_batch (ros/batch.py)
 
 
 def _held(current: np.ndarray, target: Any) -> np.ndarray:
@@ -201,6 +203,9 @@ class TrackNode(TrackInputs, Node):
                 self.pub_wheel_velocity.append(
                     self.create_publisher(TwistStamped, pre + "wheel_velocity", qout))
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        if self.mode == "lockstep":
+            sub(Float64MultiArray, "lockstep_batch", self._on_batch, qin)
+            self.pub_batch = self.create_publisher(Float64MultiArray, "contact_force_batch", qout)
         self._timer = None
         if self.mode == "timer":
             self._timer = self.create_timer(1.0 / p["tick_rate"], self._on_tick)
@@ -288,6 +293,42 @@ class TrackNode(TrackInputs, Node):
         if len(self._jobs) == 1 and n <= self._chunk:
             self.work()  # a short request: answer it now (the lockstep round trip)
 
+    def _on_batch(self, msg: Float64MultiArray) -> None:
+        """Queue the rows of a lockstep_batch request (ros/batch.py); answer them at once."""
+        w = self.wheels
+        try:
+            rows = batch.parse_request(msg, w.n, w.coupling)
+            steps = np.round(rows[:, 0] / w.dt) - (w.n_steps + self._queued)
+            if steps[0] < 1:
+                raise batch.BatchError(
+                    f"lockstep_batch starts at t = {rows[0, 0]:.9g} s, not after the simulated "
+                    f"time {(w.n_steps + self._queued) * w.dt:.9g} s"
+                )
+            if np.any(np.diff(steps) < 1):
+                raise batch.BatchError("lockstep_batch has two rows within one step dt")
+            if steps[-1] * w.dt > self.max_advance:
+                raise batch.BatchError(
+                    f"lockstep_batch ends {steps[-1] * w.dt:.6g} s ahead of the simulated "
+                    f"time, more than max_lockstep_advance = {self.max_advance:g} s"
+                )
+        except batch.BatchError as exc:
+            self._reject("batch", f"{exc}: ignored")
+            return
+        n = int(steps[-1])
+        span = None
+        if self.varying:  # on at the speed held
+            span = self._move(n, None, f"lockstep_batch to t = {rows[-1, 0]:.9g} s")
+            if span is None:
+                return
+        last = rows[-1, 1:]
+        job = _Job(n, last if w.coupling == "displacement" else None,
+                   last if w.coupling == "wheel" else None, lockstep=True, lead=span,
+                   batch=batch.Batch(rows, steps.astype(np.int64)))  # fmt: skip
+        self._jobs.append(job)
+        self._queued += n
+        if len(self._jobs) == 1 and n <= self._chunk:
+            self.work()  # answer it now, as a short single request
+
     def busy(self) -> bool:
         """Whether an advance is pending (the spin loop then polls without waiting)."""
         return bool(self._jobs)
@@ -310,6 +351,8 @@ class TrackNode(TrackInputs, Node):
                 if job.n > 0:
                     self._wheel_in = _held(self._wheel_in, job.wheel)
                     self._static_load = _held(self._static_load, job.load)
+                if job.batch is not None:
+                    self.pub_batch.publish(batch.answer(job.batch.out, self.wheels.n))
                 self._publish(None if job.lockstep else self.get_clock().now().to_msg())
 
     def _advance_chunk(self, job: _Job, m: int) -> None:
@@ -335,9 +378,15 @@ class TrackNode(TrackInputs, Node):
             wheel = self._wheel_in + (target - self._wheel_in) * frac
         load = _held(self._static_load, job.load)
         static_load = self._static_load + (load - self._static_load) * frac
+        if job.batch is not None:  # piecewise linear through the rows
+            held = self._wheel_in if w.coupling == "displacement" else self._static_load
+            path = job.batch.inputs(held, job.done, m)
+            wheel, static_load = (path, static_load) if wheel is not None else (None, path)
         cpu = time.perf_counter()
-        w.advance(m, np.ascontiguousarray(np.broadcast_to(zr, (m, w.n))), static_load, wheel,
-                  lead)  # fmt: skip
+        out = w.advance(m, np.ascontiguousarray(np.broadcast_to(zr, (m, w.n))), static_load,
+                        wheel, lead)  # fmt: skip
+        if job.batch is not None:
+            job.batch.collect(out, job.done, m)
         used = time.perf_counter() - cpu
         self._cpu += used
         self._sim_advanced += m * w.dt

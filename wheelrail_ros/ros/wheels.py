@@ -184,18 +184,21 @@ class Wheels:
         return x[:, None] if self.single else x
 
     def advance(self, m: int, roughness: Real, static_load: Real, wheel_displacement: Real | None,
-                position: Real | None = None) -> None:  # fmt: skip
-        """Advance m steps; every input (m, N); ``position``: the leading wheel's, (m,)."""
+                position: Real | None = None) -> dict[str, Real]:  # fmt: skip
+        """Advance m steps; every input (m, N); ``position``: the leading wheel's, (m,).
+
+        Returns the stepper's per-step outputs, each (m, N).
+        """
         kwargs: dict[str, Any] = {} if position is None else {"position": position}
         if self.single:
             if wheel_displacement is not None:
                 kwargs["wheel_displacement"] = wheel_displacement[:, 0]
-            self.stepper.advance(m, roughness=roughness[:, 0], static_load=static_load[:, 0],
-                                 **kwargs)  # fmt: skip
-            return
+            out = self.stepper.advance(m, roughness=roughness[:, 0],
+                                       static_load=static_load[:, 0], **kwargs)  # fmt: skip
+            return {k: (v[:, None] if np.ndim(v) == 1 else v) for k, v in out.items()}
         if wheel_displacement is not None:
             kwargs["wheel_displacement"] = wheel_displacement
-        self.stepper.advance(m, roughness=roughness, static_load=static_load, **kwargs)
+        return self.stepper.advance(m, roughness=roughness, static_load=static_load, **kwargs)
 
     def set_parameters(self, mass: float, static_loads: Real, hertz_constant: float) -> None:
         """Set the mass and Hertz constant of every wheel and each wheel's P0 (checked)."""
