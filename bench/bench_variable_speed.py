@@ -66,35 +66,48 @@ def accuracy(model, table, duration: float, accelerations, grids) -> None:  # no
 
 
 def speed_and_memory(model, table, green) -> None:  # noqa: ANN001
-    """Parts 2 and 3."""
+    """Parts 2 and 3: wall and CPU time per step (best of 4 blocks), the weights held."""
+    from wheelrail_ros.model import vehicle_green as vg
+
     n = 8000
     dt = table.dt
     t = (1 + np.arange(2 * n)) * dt
     x = 30.0 * t - t**2  # braking at 2 m/s^2
 
     def bench(make, label, pos=True):  # noqa: ANN001, ANN202
-        best = float("inf")
+        best = cpu = float("inf")
         for _ in range(4):
             stp = make()
             stp.advance(position=x[:n]) if pos else stp.advance(n)
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             stp.advance(position=x[n:]) if pos else stp.advance(n)
             best = min(best, time.perf_counter() - t0)
-        print(f"  {label:52s} {best / n * 1e6:6.2f} us/step {dt * n / best:6.1f}x real time",
-              flush=True)  # fmt: skip
+            cpu = min(cpu, time.process_time() - c0)
+        print(f"  {label:48s} wall {best / n * 1e6:6.2f} us/step {dt * n / best:5.1f}x, CPU "
+              f"{cpu / n * 1e6:6.2f} us/step {dt * n / cpu:5.1f}x real time", flush=True)
 
+    w, c = model.wheel, model.contact
+    bogie, _ = vg.cached_vehicle_green(model.track, green.settings, (0.0, 2.5), green=green)
     print("stepping (load before: " + " ".join(f"{v:.2f}" for v in os.getloadavg()) + ")")
-    one = st.Stepper(green, model.wheel, model.contact, initial="preloaded")
-    bench(lambda: st.Stepper(green, model.wheel, model.contact, initial="preloaded"),
-          "Stepper, 24 m/s, exact weights", pos=False)  # fmt: skip
-    for weights in ("mixed", "shaped16"):
+    for weights in ("exact", "shaped16"):
+        bench(lambda weights=weights: st.Stepper(green, w, c, initial="preloaded",
+                                                 weights=weights),
+              f"Stepper, 24 m/s, {weights}", pos=False)  # fmt: skip
+        bench(lambda weights=weights: vs.VehicleStepper(bogie, w, c, initial="preloaded",
+                                                        weights=weights),
+              f"two wheels 2.5 m apart, 24 m/s, {weights}", pos=False)  # fmt: skip
+    for offsets in ((0.0,), (0.0, 2.5)):
+        rows = sr.SpeedRows(table, offsets, sr.speed_grid(20.0, 30.0, 2.0))
+        bench(lambda rows=rows: vs.VehicleStepper(rows, w, c, initial="preloaded", speed=30.0),
+              f"speed rows, {len(offsets)} wheel(s), braking 30 -> 26 m/s")  # fmt: skip
+        print(f"  memory: {rows.nbytes / 1e6:.1f} MB of shaped16 weights for 20 .. 30 m/s "
+              f"({rows.speeds.size} speeds, {len(rows.deltas)} offsets)")  # fmt: skip
+    for weights in ("exact", "mixed", "shaped16"):
+        kw = {"tail_float32_after": 0.01} if weights == "mixed" else {}
+        one = st.Stepper(green, w, c, weights=weights, **kw)
         rows = sr.SpeedRows(table, (0.0,), sr.speed_grid(20.0, 30.0, 2.0), weights=weights)
-        bench(lambda rows=rows: vs.VehicleStepper(rows, model.wheel, model.contact,
-                                                  initial="preloaded", speed=30.0),
-              f"speed rows {weights}, braking 30 -> 26 m/s")  # fmt: skip
-        print(f"  memory: {rows.nbytes / 1e6:.1f} MB of weights for 20 .. 30 m/s "
-              f"({rows.speeds.size} speeds), the constant-speed Stepper "
-              f"{one.rail_rows.nbytes / 1e6:.1f} MB")  # fmt: skip
+        print(f"  memory, {weights}: speed rows 20 .. 30 m/s {rows.nbytes / 1e6:.1f} MB, the "
+              f"constant-speed Stepper {one.rail_rows.nbytes / 1e6:.1f} MB")  # fmt: skip
     print("load after: " + " ".join(f"{v:.2f}" for v in os.getloadavg()))
 
 
@@ -107,7 +120,7 @@ def main() -> None:
     model = parameters.preset("uic60")
     s = gm.GreenMatrixSettings()
     table = gt.green_table(model.track, s.dt, s.memory, s.fmax_hz, s.df_hz, s.nodes,
-                           30.0 * s.memory + 0.6)  # fmt: skip
+                           2.5 + 30.0 * s.memory + 0.6)  # fmt: skip
     if args.part in ("all", "accuracy"):
         blocks = sr.DEFAULT_BLOCKS
         grids = [((), 250, 2.0), (blocks, 250, 2.0), (blocks, 500, 2.0), (blocks, 250, 1.0),
