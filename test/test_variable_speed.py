@@ -154,6 +154,8 @@ def test_cli_acceleration_with_wheels(tmp_path):
     [
         (None, ("--speed", "10", "--acceleration", "-40"), "stops at t = 0.25 s"),
         (None, ("--acceleration", "-1", "--green", "x.npz"), "--green holds one speed"),
+        (None, ("--acceleration", "1e300"), "--acceleration 1e+300: a Green table for speeds"),
+        ("time_s,speed_m_s\n", (), "needs at least 2 rows"),
         ("time_s,speed\n0,20\n1,20\n", (), "missing column speed_m_s"),
         ("time_s,speed_m_s\n0,20\n0.5,21\n0.4,22\n1,20\n", (), "must increase strictly"),
         ("time_s,speed_m_s\n0,20\n0.2,-1\n1,20\n", (), "must be > 0"),

@@ -8,6 +8,7 @@ several with --wheels). See ``docs/variable_speed.md``.
 from __future__ import annotations
 
 import argparse
+import math
 from typing import Any
 
 from ._util import CLIError, finite_float, positive_float, progress_bar
@@ -64,8 +65,15 @@ def _profile(args: argparse.Namespace, default_speed: float) -> Any:
     return SpeedProfile.constant_acceleration(v0, args.acceleration, args.duration)
 
 
+def _option(args: argparse.Namespace) -> str:
+    if args.acceleration is not None:
+        return f"--acceleration {args.acceleration:g}"
+    return f"--speed-profile {args.speed_profile}"
+
+
 def _settings(args: argparse.Namespace, speed_max: float, spacing: float) -> Any:
     from ..model import green_matrix, impulse
+    from ._guards import check_memory, green_matrix_bytes
     from ._options import _guard_matrix, _whole_memory
     from .simulate import DEFAULT_DT, DEFAULT_MEMORY
 
@@ -79,6 +87,10 @@ def _settings(args: argparse.Namespace, speed_max: float, spacing: float) -> Any
         nodes=args.nodes if args.nodes is not None else defaults.nodes,
     )
     memory = _whole_memory(wanted.memory, wanted.dt)
+    # The table reaches V_max T: a huge top speed is refused by the option that gave it.
+    table = green_matrix_bytes(spacing, speed_max, wanted.dt, memory, wanted.fmax, wanted.df,
+                               wanted.nodes)  # fmt: skip
+    check_memory(_option(args), table, f"a Green table for speeds up to {speed_max:.4g} m/s")
     settings = green_matrix.GreenMatrixSettings(
         speed=speed_max, dt=wanted.dt, memory=memory, fmax_hz=wanted.fmax, df_hz=wanted.df,
         nodes=wanted.nodes,
@@ -110,12 +122,12 @@ def speed_document(
     settings = _settings(args, hi, spacing)
     offsets = args.wheels if args.wheels is not None else (0.0,)
     step = args.speed_step if args.speed_step is not None else speed_simulation.DEFAULT_SPEED_STEP
-    speeds = sr.speed_grid(lo, hi, step)
+    n_speeds = 1 + max(1, math.ceil((hi - lo) / step - 1e-9)) if hi > lo else 1
     n_lags = round(settings.memory / settings.dt) + 1
-    estimate = 8.0 * speeds.size * (2 * len(offsets) - 1) * sr.DEFAULT_ROWS_PER_BAY * n_lags
+    estimate = 8.0 * n_speeds * (2 * len(offsets) - 1) * sr.DEFAULT_ROWS_PER_BAY * n_lags
     check_memory(
         f"--speed-step {step:g}", estimate,
-        f"{speeds.size} speeds x {2 * len(offsets) - 1} offsets of Green matrices",
+        f"{n_speeds:.4g} speeds x {2 * len(offsets) - 1} offsets of Green matrices",
     )  # fmt: skip
     own, own_specs = _vehicle.wheel_defects(args, len(offsets))
     with progress_bar(args.quiet, "green table") as progress:

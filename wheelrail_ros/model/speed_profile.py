@@ -107,7 +107,7 @@ class SpeedProfile:
         path = Path(path)
         where = f"speed profile {path}"
         try:
-            with open(path, newline="", encoding="utf-8") as fh:
+            with open(path, newline="", encoding="utf-8-sig") as fh:
                 rows = [r for r in csv.reader(fh) if r and any(c.strip() for c in r)]
         except UnicodeDecodeError:
             raise SpeedProfileError(f"{where}: not a text CSV file") from None
