@@ -97,7 +97,7 @@ def speed_and_memory(model, table, green) -> None:  # noqa: ANN001
                                                         weights=weights),
               f"two wheels 2.5 m apart, 24 m/s, {weights}", pos=False)  # fmt: skip
     for offsets in ((0.0,), (0.0, 2.5)):
-        rows = sr.SpeedRows(table, offsets, sr.speed_grid(20.0, 30.0, 2.0))
+        rows = sr.SpeedRows(table, offsets, sr.speed_grid(20.0, 30.0, 2.0), weights="shaped16")
         bench(lambda rows=rows: vs.VehicleStepper(rows, w, c, initial="preloaded", speed=30.0),
               f"speed rows, {len(offsets)} wheel(s), braking 30 -> 26 m/s")  # fmt: skip
         print(f"  memory: {rows.nbytes / 1e6:.1f} MB of shaped16 weights for 20 .. 30 m/s "

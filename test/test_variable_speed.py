@@ -80,7 +80,7 @@ def test_exact_and_quasi_static_routes_agree_on_a_hard_case(model, table, offset
     for name, blocks in (("quasi-static", ()), ("blocks", sr.DEFAULT_BLOCKS)):
         rows = sr.SpeedRows(table, offsets, sr.speed_grid(25.0, 30.0, 2.0), blocks=blocks)
         err[name] = (run(rows) - ref)[tail].std(axis=0) / dyn
-    # Measured (one wheel, 1000 steps): 0.40 % and 0.092 % of the dynamic RMS force.
+    # Measured: one wheel 0.39 % and 0.11 %; two wheels 0.13 % / 0.085 % and 0.12 % / 0.06 %.
     assert np.all(err["blocks"] < 2e-3) and np.all(err["quasi-static"] < 1e-2)
     if len(offsets) == 1:  # the blocks remove most of the quasi-static error a t^2 / 2
         assert err["blocks"][0] < 0.5 * err["quasi-static"][0]

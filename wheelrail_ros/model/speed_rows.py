@@ -118,9 +118,10 @@ class SpeedRows:
         Upper lag edges (s) of the blocks after the first; each block takes its
         rows at the effective speed of its middle lag. ``()``: one block at the
         speed of the last step (the plain quasi-static route).
-    weights : {"shaped16", "mixed", "exact"}
-        The representation of the weights (:mod:`._history`); ``"mixed"``: float32
-        from ``tail_float32_after`` on.
+    weights : {"mixed", "exact", "shaped16"}
+        The representation of the weights (:mod:`._history`); ``"mixed"`` (the
+        default, what the FMU's speed input mirrors): float32 from
+        ``tail_float32_after`` on; ``"shaped16"`` is faster.
     tail_float32_after : float
         With ``"mixed"``, s.
     reach : float
@@ -140,7 +141,7 @@ class SpeedRows:
         *,
         rows_per_bay: int = DEFAULT_ROWS_PER_BAY,
         blocks: Sequence[float] = DEFAULT_BLOCKS,
-        weights: str = "shaped16",
+        weights: str = "mixed",
         tail_float32_after: float = 0.01,
         reach: float = DEFAULT_REACH_M,
         matrices: Sequence[Real] | None = None,
@@ -180,6 +181,7 @@ class SpeedRows:
             raise ValueError(f"matrices: expected {expect[0]} of shape {expect[1:]}")
         split = min(self.n_lags, max(1, round(tail_float32_after / self.dt)))
         self.weights = weight_stack(list(matrices), self.dt, weights, [split] * len(matrices))
+        self.precision = {"exact": "double"}.get(weights, weights)  # the older name
         self._d64 = np.zeros((0, self.n_lags))
 
     # -- the grid ---------------------------------------------------------------------
@@ -305,6 +307,7 @@ class ExactRows:
         span = max(self.offsets) - min(self.offsets)
         _check_table(table, span, self.speed_range[1])
         self.weights = exact_rows(np.zeros((0, self.n_lags)))
+        self.precision = "double"
         self.lo = np.array([0], dtype=np.int64)
         self.hi = np.array([self.n_lags], dtype=np.int64)
 
