@@ -86,6 +86,22 @@ def test_exact_and_quasi_static_routes_agree_on_a_hard_case(model, table, offset
         assert err["blocks"][0] < 0.5 * err["quasi-static"][0]
 
 
+def test_speeds_given_over_several_calls_integrate_as_one_call(model, table):
+    # The trapezoid of each call starts from the last speed given, not the last step's
+    # chord: otherwise the contact point drifts a dt^2/4 per call under a constant a.
+    rows = sr.SpeedRows(table, (0.0,), [20.0, 30.0], rows_per_bay=240, weights="exact")
+    speed = 28.0 - 40.0 * CHEAP.dt * np.arange(1, 401)  # -40 m/s^2
+    one = vs.VehicleStepper(rows, model.wheel, model.contact, start=0.3, speed=28.0)
+    r1 = one.advance(400, speed=speed)
+    many = vs.VehicleStepper(rows, model.wheel, model.contact, start=0.3, speed=28.0)
+    parts = [many.advance(4, speed=speed[k : k + 4]) for k in range(0, 400, 4)]
+    x = np.concatenate([p["position"][:, 0] for p in parts])
+    np.testing.assert_allclose(x, r1["position"][:, 0], rtol=0, atol=1e-12)
+    force = np.concatenate([p["force"][:, 0] for p in parts])
+    np.testing.assert_allclose(force, r1["force"][:, 0], rtol=1e-10)
+    assert many.current_speed == pytest.approx(speed[-1], abs=1e-12)
+
+
 def test_speed_range_is_enforced(model, table):
     rows = sr.SpeedRows(table, (0.0,), [20.0, 22.0], blocks=())
     s = vs.VehicleStepper(rows, model.wheel, model.contact, speed=21.0)
@@ -93,7 +109,7 @@ def test_speed_range_is_enforced(model, table):
         s.advance(speed=[21.0, 22.0, 23.0])
     assert s.n_steps == 0  # nothing was advanced
     s.advance(speed=[21.0, 22.0, 21.5])
-    assert s.n_steps == 3 and abs(s.current_speed - 21.75) < 1e-9
+    assert s.n_steps == 3 and abs(s.current_speed - 21.5) < 1e-9  # the last speed given
     with pytest.raises(ValueError, match="outside the range"):
         vs.VehicleStepper(rows, model.wheel, model.contact, speed=25.0)
 

@@ -1566,8 +1566,9 @@ Status model_do_step(Model *m, double current_time, double h) {
         advance(m, zr, p0, zw, x_lead);
         memcpy(m->zr_last, zr, sizeof zr);
     }
-    /* the speed the next step starts from, as the stepper takes it: from the positions */
-    s->v_lead = varying ? (x_back(m, 0) - x_back(m, 1)) / dt : s->v_lead;
+    /* the speed the next step starts from, as the stepper takes it: the last one given (the
+     * last step's chord would shift the contact point by a dt^2/4 per communication step) */
+    s->v_lead = varying ? v_prev : s->v_lead;
     /* a derivative is valid for one step only (and is cleared by setting the input) */
     memset(s->du, 0, sizeof s->du);
     s->dspeed_in = 0.0;

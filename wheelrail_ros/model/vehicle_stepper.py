@@ -417,6 +417,12 @@ class VehicleStepper:
         m/s, integrated by the trapezoidal rule from the present speed; neither:
         the present speed held. A speed outside the matrices' range is refused.
         """
+        return self._lead(n_steps, position, speed)[0]
+
+    def _lead(
+        self, n_steps: int, position: npt.ArrayLike | None, speed: npt.ArrayLike | None
+    ) -> tuple[Real, Real]:
+        """Positions (m) and speeds (m/s) of the next steps, checked (:meth:`trajectory`)."""
         periodic = self.rows if isinstance(self.rows, PeriodicRows) else None
         x, v = lead_trajectory(
             n_steps, self.lead_position, self._v, self.dt, position, speed,
@@ -430,7 +436,7 @@ class VehicleStepper:
                 f"{(self.n_steps + 1 + k) * self.dt:.6g} s) is outside the range "
                 f"{self._range_text()} of the Green matrices; nothing was advanced"
             )
-        return x
+        return x, v
 
     def positions(self, n_steps: int) -> Real:
         """Contact positions of the next ``n_steps`` steps at the present speed, m, (n_steps, N)."""
@@ -451,7 +457,7 @@ class VehicleStepper:
             wheel_excitation, static_load, wheel_displacement,
         )  # fmt: skip
 
-    def _run(self, lead: Real, zr: Real, p0: Real, zw: Real) -> Real:
+    def _run(self, lead: Real, speed: float, zr: Real, p0: Real, zw: Real) -> Real:
         n_steps, n, u = lead.size, self.n_wheels, self.n_unknowns
         out = np.empty((n_steps, u, 5))
         n_lags = int(self.rows.n_lags)
@@ -472,8 +478,10 @@ class VehicleStepper:
                 np.ascontiguousarray(zw[lo:hi]), out[lo:hi], self._scratch, self._solve_work,
                 self._comp, self._amat,
             )  # fmt: skip
-            self._v = float((xs[-1] - xs[-2]) / self.dt)
             self._xs = xs[-n_lags:].copy()
+        # The speed at the end is the last one given, not the last step's chord, so that
+        # speeds given over several calls integrate as one call would.
+        self._v = float(speed)
         return out
 
     def step(
@@ -504,7 +512,7 @@ class VehicleStepper:
         def row(value: npt.ArrayLike | None) -> Real | None:
             return None if value is None else np.broadcast_to(np.asarray(value, float), (n,))
 
-        lead = self.trajectory(
+        lead, v = self._lead(
             1, None if position is None else [position], None if speed is None else [speed]
         )
         _, zr, p0, zw = self._inputs(
@@ -512,7 +520,7 @@ class VehicleStepper:
             None if static_load is None else row(static_load)[None, :],
             None if wheel_displacement is None else row(wheel_displacement)[None, :],
         )  # fmt: skip
-        out = self._run(lead, zr, p0, zw)[0]
+        out = self._run(lead, v[-1], zr, p0, zw)[0]
         p = out[:n, _O_P].copy()
         return VehicleStepResult(
             self.time, self.position, p, out[:n, _O_ZW].copy(), out[:n, _O_W].copy(), p > 0.0
@@ -570,11 +578,11 @@ class VehicleStepper:
         n_steps = int(n_steps)
         first = self.n_steps + 1
         x_prev = self.lead_position
-        lead = self.trajectory(n_steps, position, speed)
+        lead, v = self._lead(n_steps, position, speed)
         x, zr, p0, zw = self._inputs(
             lead, roughness, excitation, wheel_excitation, static_load, wheel_displacement
         )
-        out = self._run(lead, zr, p0, zw)
+        out = self._run(lead, v[-1], zr, p0, zw)
         n = self.n_wheels
         result = {
             "time": (first + np.arange(n_steps)) * self.dt,
