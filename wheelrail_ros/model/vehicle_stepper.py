@@ -582,7 +582,7 @@ class VehicleStepper:
         x, zr, p0, zw = self._inputs(
             lead, roughness, excitation, wheel_excitation, static_load, wheel_displacement
         )
-        out = self._run(lead, v[-1], zr, p0, zw)
+        out = self._run(lead, v[-1] if v.size else self._v, zr, p0, zw)
         n = self.n_wheels
         result = {
             "time": (first + np.arange(n_steps)) * self.dt,
