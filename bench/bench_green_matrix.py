@@ -9,7 +9,12 @@ of main before a change) for the baseline in the same run, alternating:
   on a tiny table first; wall and CPU time and the stages (receptance at the
   node pairs, time transform, rail and sleeper assembly);
 * ``new speed`` (30 m/s) and ``new dt`` (20 us) with the first matrix's table
-  cached (``cached_green_matrix`` into a fresh cache, then the new one, timed);
+  cached (``cached_green_matrix`` of the default into a fresh cache, in one child):
+  the call in a fresh child each, with no warm-up, as a user's next
+  ``wheelrail precompute --speed 30`` makes it (numba imported and its kernels
+  loaded from numba's cache inside the call); the same two calls again in a child
+  with numba warm; and the new speed with numba's cache empty (``NUMBA_CACHE_DIR``
+  a new directory), as on the first use after a fresh install;
 * ``precompute RSS``: peak RSS of ``wheelrail precompute -o FILE`` (default);
 * ``load``: ``load_green_matrix`` of the default file, in-process (best of 5,
   after one load that verifies and records the checksum), and a whole process
@@ -72,18 +77,63 @@ np.save(sys.argv[1] + ".rail.npy", m.rail); np.save(sys.argv[1] + ".sleeper.npy"
 print(json.dumps({"wall": wall, "cpu": cpu, "stages": stages}))
 """
 
-_NEW = _WARM + """
+_FIRST = """
+from wheelrail_ros.model import green_matrix as gm, parameters
+gm.cached_green_matrix(parameters.preset("uic60").track, gm.GreenMatrixSettings())
+"""
+
+# One new matrix in a fresh process, as a user's `wheelrail precompute --speed 30` makes
+# it: no warm-up, so the call pays numba's import and kernel loading (from its cache).
+_FRESH = """
+import json, os, sys, time
+w0, c0 = time.perf_counter(), time.process_time()
+from wheelrail_ros.model import green_matrix as gm, parameters
+track = parameters.preset("uic60").track
+s = gm.GreenMatrixSettings(**json.loads(sys.argv[1]))
+w, c = time.perf_counter(), time.process_time()
+gm.cached_green_matrix(track, s)
+w1, c1 = time.perf_counter(), time.process_time()
+print(json.dumps({"wall": w1 - w, "cpu": c1 - c, "process": w1 - w0}))
+"""
+
+# The same calls in a process that has numba and the kernels loaded already.
+_WARM_NEW = _WARM + """
 import json, sys, time
-cache = sys.argv[1]
-gm.cached_green_matrix(track, gm.GreenMatrixSettings(), cache)
 out = {}
-for name, s in (("speed", gm.GreenMatrixSettings(speed=30.0)),
-                ("dt", gm.GreenMatrixSettings(dt=20e-6))):
-    w = time.perf_counter()
-    gm.cached_green_matrix(track, s, cache)
-    out[name] = time.perf_counter() - w
+for name, kw in json.loads(sys.argv[1]).items():
+    w, c = time.perf_counter(), time.process_time()
+    gm.cached_green_matrix(track, gm.GreenMatrixSettings(**kw))
+    out[name] = [time.perf_counter() - w, time.process_time() - c]
 print(json.dumps(out))
 """
+_NEW_SETTINGS = {"speed": {"speed": 30.0}, "dt": {"dt": 20e-6}}
+
+
+def _new_settings(tree: Path | None, cache: Path, fresh_numba: Path | None) -> dict:
+    """New speed and new dt on a cached track: fresh processes, then numba warm."""
+    env = _env(tree, cache)
+    _run(_FIRST, [], env)  # the default matrix: the table and receptances cached
+
+    def forget() -> None:  # the new matrices (and the new dt's table) again not cached
+        for f in cache.iterdir():
+            if f.name.startswith("green-") or f.name.startswith("table-"):
+                if f.stat().st_mtime_ns > made:
+                    f.unlink()
+
+    made = max(f.stat().st_mtime_ns for f in cache.iterdir())
+    out = {}
+    for name, kw in _NEW_SETTINGS.items():
+        out[name], _ = _run(_FRESH, [json.dumps(kw)], env)
+    forget()
+    warm, _ = _run(_WARM_NEW, [json.dumps(_NEW_SETTINGS)], env)
+    for name, (wall, cpu) in warm.items():
+        out[name].update(warm_wall=wall, warm_cpu=cpu)
+    if fresh_numba is not None:  # as after a fresh install: numba's cache empty
+        forget()
+        env = dict(env, NUMBA_CACHE_DIR=str(fresh_numba))
+        out["speed"]["install"], _ = _run(_FRESH, [json.dumps(_NEW_SETTINGS["speed"])], env)
+    return out
+
 
 _LOAD = """
 import json, sys, time
@@ -181,9 +231,15 @@ def main(argv: list[str] | None = None) -> int:  # noqa: C901, PLR0915
                 print(f"[{rep}] {name}: cold {out['wall']:.2f} s wall, {out['cpu']:.2f} s CPU "
                       f"({stages})", flush=True)  # fmt: skip
         for name, tree in trees.items():
-            out, _ = _run(_NEW, [str(tmp / f"new-{name}")], _env(tree, tmp / f"new-{name}"))
-            results[name].update(new_speed=out["speed"], new_dt=out["dt"])
-            print(f"{name}: new speed {out['speed']:.2f} s, new dt {out['dt']:.2f} s", flush=True)
+            new = _new_settings(tree, tmp / f"new-{name}", tmp / f"numba-{name}")
+            results[name].update(new_speed=new["speed"], new_dt=new["dt"])
+            for what, r in new.items():
+                print(f"{name}: new {what}, fresh process: call {r['wall']:.2f} s wall, "
+                      f"{r['cpu']:.2f} s CPU (whole process {r['process']:.2f} s); numba warm: "
+                      f"{r['warm_wall']:.2f} s wall, {r['warm_cpu']:.2f} s CPU", flush=True)
+            first = new["speed"]["install"]
+            print(f"{name}: new speed as after a fresh install (numba cache empty): call "
+                  f"{first['wall']:.2f} s wall, {first['cpu']:.2f} s CPU", flush=True)
             path = tmp / f"p-{name}.file"
             rss = _rss_child(_PRECOMPUTE, [str(path)], _env(tree, tmp / f"p-{name}"))
             results[name]["rss"] = rss
@@ -248,10 +304,22 @@ def _rows(results: dict[str, dict], gflops: float) -> list[dict]:
         base.get("cold", {}).get("wall"),
         f"{stage_note}; time transform at dgemm rate {floor:.2f} s (flops); receptance and "
         "assembly are numpy/numba kernels (Python overhead small)")  # fmt: skip
-    row("new speed on a cached track", "<= 1 s", 1.0, "s", new["new_speed"],
-        base.get("new_speed"), "assembly of 800 x 4001 + writing the file")
-    row("new dt on a cached track", "<= 1 s", 1.0, "s", new["new_dt"], base.get("new_dt"),
-        "time transform (1437 x 5001 weights, one product) + assembly 1250 x 5001 + writing")
+    for key, figure, work in (
+        ("new_speed", "new speed on a cached track (30 m/s)",
+         "assembly of 800 x 4001 + writing the file"),
+        ("new_dt", "new dt on a cached track (20 us)",
+         "time transform (1437 x 5001 weights, one product) + assembly 1250 x 5001 + writing"),
+    ):  # fmt: skip
+        r, b = new[key], base.get(key, {})
+        row(figure + ", fresh process", "<= 1 s", 1.0, "s", r["wall"], b.get("wall"),
+            f"{r['cpu']:.2f} s CPU; the call in a fresh process, numba loaded from its cache "
+            f"(no warm-up); {work}")  # fmt: skip
+        row(figure + ", numba warm", "<= 1 s", 1.0, "s", r["warm_wall"], b.get("warm_wall"),
+            f"{r['warm_cpu']:.2f} s CPU; numba and the kernels already loaded")
+    first = new["new_speed"]["install"]
+    row("new speed after a fresh install", "(no multi-second compile)", 1.0, "s", first["wall"],
+        base.get("new_speed", {}).get("install", {}).get("wall"),
+        f"{first['cpu']:.2f} s CPU; numba's cache empty: the kernels are compiled")
     row("precompute peak RSS", "<= 0.5 GB", 0.5, "GB", new["rss"], base.get("rss"),
         "whole process (imports ~0.2 GB)")
     row("load the default matrix", "(mapped)", 0.35, "s", new["load"], base.get("load"),

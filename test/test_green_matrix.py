@@ -12,6 +12,7 @@ import dataclasses
 import json
 import mmap
 import os
+import shutil
 import zipfile
 
 import numpy as np
@@ -305,8 +306,13 @@ def test_content_check_once_then_again_after_a_write(cheap, tmp_path, monkeypatc
     calls = []
     real = mf.content_sha256
     monkeypatch.setattr(mf, "content_sha256", lambda a: calls.append(1) or real(a))
+    written = tmp_path / "written.wrgm"
+    cheap.save(written)
+    assert len(calls) == 1  # the writer's checksum ...
+    gm.load_green_matrix(written)
+    assert len(calls) == 1  # ... is recorded: the first load does not read it all again
     path = tmp_path / "m.wrgm"
-    cheap.save(path)
+    shutil.copyfile(written, path)  # another file (inode): not verified yet
     calls.clear()
     gm.load_green_matrix(path)
     gm.load_green_matrix(path)

@@ -184,3 +184,42 @@ def test_cached_rail_matrices_equal_the_table_and_are_reused(track, table, tmp_p
     again = gt.cached_rail_matrices(table, pos, [0.0, 0.5], [10.0, 12.0], tmp_path)
     np.testing.assert_array_equal(again, first)
     assert not again.flags.writeable  # mapped from the cache
+
+
+def test_time_table_is_the_transform_of_every_node_pair(track, table):
+    # Square bay pairs transform half their node pairs and copy the mirror images
+    # (persymmetry): the table equals the transform of every node pair's own receptance.
+    f = impulse.frequency_grid(**BAND)
+    rail_f, sleeper_f = gt.node_receptance(track, nodes=10, pairs=range(3), **BAND)
+    ref = np.moveaxis(gt.filon_transform(f, rail_f, 1e-4, 201), -1, 1)
+    peak = np.abs(ref).max()
+    assert np.abs(table.rail_nodes - ref).max() < 1e-12 * peak
+    ref = np.moveaxis(gt.filon_transform(f, sleeper_f, 1e-4, 201), -1, 1)
+    assert np.abs(table.sleeper_nodes - ref).max() < 1e-12 * np.abs(ref).max()
+    # Extending a table by bay pairs 3..4 (no triangle among them) is the same transform.
+    more = gt._to_table(track, 1e-4, 201, BAND["fmax_hz"], BAND["df_hz"], 10,
+                        *gt.node_receptance(track, nodes=10, pairs=range(3, 5), **BAND),
+                        None, first_pair=3)  # fmt: skip
+    far = gt.compute_green_table(track, reach=2.4, **CHEAP)
+    assert np.abs(more.rail_nodes - far.rail_nodes[3:]).max() < 1e-12 * peak
+
+
+def test_matrix_from_mapped_table_equals_computed_bit_for_bit(track, table, tmp_path):
+    # The cached table is a read-only map of its file, the computed one read-only too:
+    # the kernels see one array type (one compiled signature) and give the same bits.
+    cached = gt.green_table(track, reach=1.2, cache_dir=tmp_path, **CHEAP)
+    mapped = gt.green_table(track, reach=1.2, cache_dir=tmp_path, **CHEAP)
+    for t in (table, cached, mapped):
+        assert not t.rail_nodes.flags.writeable and not t.sleeper_nodes.flags.writeable
+    assert isinstance(mapped.rail_nodes.base, np.ndarray | memoryview)  # a view of the file
+    np.testing.assert_array_equal(mapped.rail_nodes, cached.rail_nodes)
+    pos = np.arange(25) * 24.0 * 1e-4
+    for name in ("rail_matrix", "sleeper_matrix"):
+        want = getattr(cached, name)(pos, 0.0, 24.0, 101)
+        np.testing.assert_array_equal(getattr(mapped, name)(pos, 0.0, 24.0, 101), want)
+        assert np.isfinite(want).all()
+    from wheelrail_ros.model import _green_kernels as kernels
+
+    if kernels.HAVE_NUMBA:  # one signature per kernel: the mapped table compiled nothing new
+        assert len(kernels._rail_rows.signatures) == 1
+        assert len(kernels._sleeper_rows.signatures) == 1

@@ -187,15 +187,26 @@ def _rail_rows(table, nodes, weights, d, positions, offset, step, grid, out):  #
         load = np.empty((2, n_rows))  # the load's offset in its bay (-1: triangle)
         other = np.empty((2, n, n_rows))  # the entries' other bases, transposed
         u = np.empty((n, n_rows))
-        acc = np.empty(n_rows)
         lo = chunk * n_lags // n_chunks
-        for m in range(lo, (chunk + 1) * n_lags // n_chunks):
+        hi = (chunk + 1) * n_lags // n_chunks
+        cols = np.empty((hi - lo, n_rows))  # the chunk's columns, each contiguous
+        for m in range(lo, hi):
             now = m % 2
             _rail_classify(table, nodes, weights, d, positions, offset, step, m,
                            grid and m > lo, kind[now], load[now], other[now],
                            kind[1 - now], load[1 - now], other[1 - now])  # fmt: skip
             _rail_column(table, nodes, weights, d, positions, offset, step, m, row_basis,
-                         kind[now], other[now], u, acc, out)  # fmt: skip
+                         kind[now], other[now], u, cols[m - lo])  # fmt: skip
+        _store_columns(cols, lo, out)
+
+
+@njit(cache=True, nogil=True)
+def _store_columns(cols, lo, out):  # noqa: ANN001, ANN202
+    """``out[:, lo + j] = cols[j]``: row segments written whole (not one row per entry)."""
+    for r in range(out.shape[0]):
+        row = out[r]
+        for j in range(cols.shape[0]):
+            row[lo + j] = cols[j, r]
 
 
 @njit(cache=True, nogil=True, fastmath=_FAST)
@@ -234,8 +245,8 @@ def _rail_classify(table, nodes, weights, d, positions, offset, step, m, reuse, 
 
 @njit(cache=True, nogil=True, fastmath=_FAST)
 def _rail_column(table, nodes, weights, d, positions, offset, step, m, row_basis, kind, other,  # noqa: ANN001, ANN202, E501
-                 u, acc, out):  # fmt: skip
-    """Column m of :func:`_rail_rows`, from the entries' kinds and bases."""
+                 u, col):  # fmt: skip
+    """Column m of :func:`_rail_rows` into ``col``, from the entries' kinds and bases."""
     n = nodes.size
     n_rows = positions.size
     lx = np.empty(n)
@@ -270,7 +281,7 @@ def _rail_column(table, nodes, weights, d, positions, offset, step, m, row_basis
                         src = row_basis[b, r:end]
                         for i in range(count):
                             dst[i] += t * src[i]
-            total = acc[r:end]
+            total = col[r:end]
             for i in range(count):
                 total[i] = 0.0
             for c in range(n):
@@ -278,15 +289,13 @@ def _rail_column(table, nodes, weights, d, positions, offset, step, m, row_basis
                 oc = other[c, r:end]
                 for i in range(count):
                     total[i] += uc[i] * oc[i]
-            for i in range(count):
-                out[r + i, m] = total[i]
         elif k == -2:
             for i in range(r, end):
-                out[i, m] = math.nan
+                col[i] = math.nan
         else:
             for i in range(r, end):
                 x = positions[i]
-                out[i, m] = _rail_entry(table, nodes, weights, d, x, x - offset - step * m,
+                col[i] = _rail_entry(table, nodes, weights, d, x, x - offset - step * m,
                                         m, lx, lxi, v)  # fmt: skip
         r = end
 
@@ -301,8 +310,11 @@ def _sleeper_rows(table, nodes, weights, d, positions, offset, step, grid, out):
         basis = np.empty((2, n_rows, n))
         load = np.empty((2, n_rows))
         lo = chunk * n_lags // n_chunks
-        for m in range(lo, (chunk + 1) * n_lags // n_chunks):
+        hi = (chunk + 1) * n_lags // n_chunks
+        cols = np.empty((hi - lo, n_rows))
+        for m in range(lo, hi):
             now = m % 2
+            col = cols[m - lo]
             for r in range(n_rows):
                 x = positions[r]
                 xs = math.floor(x / d + 0.5 + 1e-9) * d  # the nearest sleeper (ties: ahead)
@@ -311,7 +323,7 @@ def _sleeper_rows(table, nodes, weights, d, positions, offset, step, grid, out):
                     y = -y
                 q = max(1, math.ceil(-y / d - _SNAP))
                 if q > table.shape[0]:
-                    out[r, m] = math.nan
+                    col[r] = math.nan
                     load[now, r] = -1.0
                     continue
                 u = min(max(y + q * d, 0.0), d)
@@ -328,7 +340,8 @@ def _sleeper_rows(table, nodes, weights, d, positions, offset, step, grid, out):
                 total = 0.0
                 for b in range(n):
                     total += row[b] * lxi[b]
-                out[r, m] = total
+                col[r] = total
+        _store_columns(cols, lo, out)
 
 
 @njit(cache=True, nogil=True, parallel=True)

@@ -205,12 +205,14 @@ def clean_stale_temporaries(directory: str | Path | None = None, prefix: str = "
 
 
 @contextlib.contextmanager
-def atomic_write(path: str | Path) -> Iterator[IO[bytes]]:
+def atomic_write(path: str | Path, durable: bool = True) -> Iterator[IO[bytes]]:
     """Open a temporary beside ``path`` for binary writing; rename it to ``path`` on success.
 
     On an exception the temporary is removed and ``path`` is left as it was.
     The file gets the usual permissions (``0666 & ~umask``), not a private
-    temporary's 0600.
+    temporary's 0600. ``durable`` (the default) syncs the data to disk before the
+    rename; a file that is only a hint (its loss costs a recomputation, never a
+    wrong result) may skip it.
 
     Examples
     --------
@@ -226,7 +228,8 @@ def atomic_write(path: str | Path) -> Iterator[IO[bytes]]:
         with os.fdopen(fd, "wb") as fh:
             yield fh
             fh.flush()
-            os.fsync(fh.fileno())
+            if durable:
+                os.fsync(fh.fileno())
         os.replace(tmp, path)
     finally:
         with contextlib.suppress(FileNotFoundError):

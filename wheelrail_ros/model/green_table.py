@@ -193,6 +193,15 @@ class GreenTable:
     rail_nodes: Real
     sleeper_nodes: Real
 
+    def __post_init__(self) -> None:
+        # One array type for the compiled kernels: a table computed here and one mapped
+        # from the cache (read-only) are both read-only C arrays, so numba compiles (and
+        # caches on disk) one signature, not a second on the first cached use.
+        for name in ("rail_nodes", "sleeper_nodes"):
+            a = np.ascontiguousarray(getattr(self, name), dtype=np.float64).view()
+            a.flags.writeable = False
+            object.__setattr__(self, name, a)
+
     @property
     def spacing(self) -> float:
         """Sleeper bay d, m."""
@@ -231,8 +240,8 @@ class GreenTable:
             raise ValueError(f"lag must be in 0 .. {self.n_lags - 1} (the table's memory)")
         return lag
 
-    def _check(self, out: Real, distance: Real) -> Real:
-        if np.isnan(out).any():
+    def _check(self, out: Real, distance: Real | float) -> Real:
+        if out.size and math.isnan(out.max()):  # max propagates NaN: no temporary array
             far = float(np.nanmax(np.where(np.isnan(out), distance, np.nan)))
             raise ValueError(
                 f"a load {far:.4g} m from the response point is beyond the Green table's "
@@ -300,7 +309,7 @@ class GreenTable:
         grid = bool(step > 0.0 and np.all(np.abs(gaps - step) <= 1e-9 * step))
         kernel(*args, grid, out)
         far = abs(source_offset) + abs(speed) * (n_lags - 1) * self.dt + self.spacing
-        return self._check(out, np.full(out.shape, far))
+        return self._check(out, far)
 
     def rail_matrix(
         self,
@@ -361,20 +370,48 @@ def _n_lags(memory: float, dt: float) -> int:
 
 def _to_table(
     track: Track, dt: float, n_lags: int, fmax_hz: float, df_hz: float, nodes: int,
-    rail_f: Real, sleeper_f: Real, progress: Progress | None,
+    rail_f: Real, sleeper_f: Real, progress: Progress | None, first_pair: int = 0,
 ) -> GreenTable:  # fmt: skip
+    """Transform the receptances of bay pairs ``first_pair ..`` to the time table: one product.
+
+    A square bay pair's table is persymmetric, ``g(x_a, x_b - p d) = g(x_{n-1-b},
+    x_{n-1-a} - p d)`` (the mirror about a sleeper, then reciprocity; the nodes are
+    symmetric in the bay), so only its n (n + 1) / 2 entries with ``a + b <= n - 1``
+    are transformed and the others copied: 1032 rows instead of 1632 at the defaults.
+    """
     report = progress or (lambda stage, fraction: None)
     f = frequency_grid(fmax_hz, df_hz)
     report("time transform", 0.0)
     weights = filon_matrix(f, dt, n_lags)  # (n_lags, nf): the transform is one product
-    rail = np.empty((rail_f.shape[0], n_lags, nodes, nodes))
-    for p in range(rail_f.shape[0]):
-        np.matmul(weights, rail_f[p].reshape(nodes * nodes, -1).T,
-                  out=rail[p].reshape(n_lags, nodes * nodes))  # fmt: skip
-        report("time transform", (p + 1) / (rail_f.shape[0] + 1))
+    nn = nodes * nodes
+    a, b = np.divmod(np.arange(nn), nodes)
+    mirror = a + b > nodes - 1
+    unique = np.flatnonzero(~mirror)
+    column = np.searchsorted(unique, np.where(mirror, (nodes - 1 - b) * nodes + nodes - 1 - a,
+                                              np.arange(nn)))  # fmt: skip
+    n_pairs = rail_f.shape[0]
+    flat = rail_f.reshape(n_pairs, nn, -1)
+    blocks, gather, start = [], [], 0
+    for p in range(n_pairs):
+        if first_pair + p == 0:  # the triangle nodes of bay pair 0: no such symmetry
+            blocks.append(flat[p])
+            gather.append(start + np.arange(nn))
+        else:
+            blocks.append(flat[p, unique])
+            gather.append(start + column)
+        start += blocks[-1].shape[0]
+    blocks.append(sleeper_f.reshape(-1, sleeper_f.shape[-1]))
+    rows = np.concatenate(blocks)  # (node pairs, nf)
+    report("time transform", 0.2)
+    product = weights @ rows.T  # (n_lags, node pairs)
+    del weights, rows
+    report("time transform", 0.8)
+    rail = np.empty((n_pairs, n_lags, nodes, nodes))
+    for p in range(n_pairs):
+        np.take(product, gather[p], axis=1, out=rail[p].reshape(n_lags, nn))
     sleeper = np.empty((sleeper_f.shape[0], n_lags, nodes))
     for q in range(sleeper_f.shape[0]):
-        np.matmul(weights, sleeper_f[q].T, out=sleeper[q])
+        sleeper[q] = product[:, start + q * nodes : start + (q + 1) * nodes]
     report("time transform", 1.0)
     return GreenTable(track, float(dt), float(fmax_hz), float(df_hz), int(nodes), rail, sleeper)
 
@@ -471,7 +508,7 @@ def green_table(
         rail_f, sleeper_f = rec["rail"][: last + 1], rec["sleeper"][: last + 1]
     done = 0 if cached is None else cached["rail"].shape[0]
     part = _to_table(track, dt, n_lags, fmax_hz, df_hz, nodes, rail_f[done:], sleeper_f[done:],
-                     progress)  # fmt: skip
+                     progress, first_pair=done)  # fmt: skip
     if cached is not None:
         part = dataclasses.replace(
             part,

@@ -136,6 +136,7 @@ def write_v2(path: str | Path, meta: Mapping[str, Any], arrays: Mapping[str, Arr
             break
         start = need
     prefix = _PREFIX.pack(MAGIC, len(text), hashlib.sha256(text).digest())
+    path = Path(path)
     with cache.atomic_write(path) as fh:
         fh.write(prefix)
         fh.write(text)
@@ -148,6 +149,10 @@ def write_v2(path: str | Path, meta: Mapping[str, Any], arrays: Mapping[str, Arr
             pad = _aligned(position) - position
             fh.write(b"\0" * pad)
             position += pad
+    # The checksum was just computed from these bytes: record it, so that the first
+    # load does not read the whole file again to verify it.
+    with contextlib.suppress(OSError):
+        _record_verified(path, os.stat(path), header["content_sha256"])
 
 
 # --------------------------------------------------------------------------- reading
@@ -279,11 +284,21 @@ def _verify_content(
     if content_sha256(arrays) != checksum:
         raise MatrixFileError(f"{where}: matrix data does not match its checksum (corrupt)")
     try:
-        stamp.parent.mkdir(parents=True, exist_ok=True)
-        with cache.atomic_write(stamp) as fh:
-            fh.write(json.dumps(identity, sort_keys=True).encode())
+        _record_verified(path, st, str(checksum))
     except OSError as exc:
         logger.debug("cannot record the verification of %s (%s)", path, exc)
+
+
+def _record_verified(path: Path, st: os.stat_result, checksum: str) -> None:
+    """Write the stamp of a file whose bytes match ``checksum`` (module docstring).
+
+    Not synced to disk: a stamp lost in a crash only costs one verification, and
+    one cut short does not parse, so it is never taken for a match.
+    """
+    stamp = _stamp_path(path)
+    stamp.parent.mkdir(parents=True, exist_ok=True)
+    with cache.atomic_write(stamp, durable=False) as fh:
+        fh.write(json.dumps(_identity(path, st, checksum), sort_keys=True).encode())
 
 
 # --------------------------------------------------------------------------- version 1
