@@ -271,12 +271,16 @@ def test_binary_profile_names_the_file(script, tmp_path):
 
 
 @pytest.mark.parametrize(
-    ("contact", "reason"), [("1e300", "beyond the bound"), ("1e18", "")], ids=["1e300", "1e18"]
+    ("contact", "reason", "more"),
+    [("1e300", "beyond the bound", ()), ("1e18", "", ()), ("1e18", "chatter", ("--wheels", "0"))],
+    ids=["1e300", "1e18", "1e18-wheels"],
 )
-def test_divergence_exits_3_and_keeps_the_output(script, tmp_path, cheap_file, contact, reason):
+def test_divergence_exits_3_and_keeps_the_output(script, tmp_path, cheap_file, contact, reason,
+                                                 more):  # fmt: skip
     out = tmp_path / "run.csv"
     proc = run(script, "simulate", "--green", str(cheap_file), "--duration", "0.2",
-               "--contact", contact, "-o", str(out), cwd=tmp_path, cache_dir=tmp_path)  # fmt: skip
+               "--contact", contact, "-o", str(out), *more, cwd=tmp_path,
+               cache_dir=tmp_path)  # fmt: skip
     line = error_line(proc, status=3)
     assert "diverged at t = " in line and reason in line and str(out) in line
     t_stop = float(re.search(r"diverged at t = ([0-9.e+-]+) s", line).group(1))

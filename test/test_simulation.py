@@ -260,6 +260,42 @@ def test_simulate_equals_the_stepper(cheap, model):
     assert result.n_steps == 9500 and result.duration_s == pytest.approx(0.95)
 
 
+def test_one_wheel_of_simulate_vehicle_is_simulate(cheap, model):
+    # The N-wheel batch run with one wheel is the one-wheel run: the same band-limited
+    # random roughness (not its sinusoids beyond the matrix's band), the same histories.
+    from wheelrail_ros.model import vehicle_green, vehicle_simulation
+
+    exc = ex.parse("random:spectrum=iso3095-2013-limit,seed=3") + ex.Indentation(
+        depth=0.35e-3, length=0.06, centre=0.9
+    )
+    one = run(cheap, model, 0.06, exc, start=0.3)
+    (w,) = vehicle_simulation.simulate_vehicle(
+        vehicle_green.single_wheel(cheap), model.wheel, model.contact, 0.06, exc, start=0.3
+    ).wheels
+    assert w.excitation == one.excitation and w.roughness_m.std() > 1e-6
+    for key in ("position_m", "roughness_m", "force_n", "rail_displacement_m"):
+        np.testing.assert_allclose(getattr(w, key), getattr(one, key), rtol=1e-12, atol=0)
+
+
+def test_simulate_vehicle_stops_at_a_divergence(cheap, model):
+    # A contact far too stiff for the time step chatters: the N-wheel run stops there
+    # like the one-wheel run, with the histories up to the step before.
+    hard = dataclasses.replace(model.contact, hertz_constant=1e18)
+    from wheelrail_ros.model import vehicle_green, vehicle_simulation
+
+    flat = ex.Indentation(depth=0.35e-3, length=0.06, centre=0.6)
+    with pytest.raises(sim.DivergenceError, match="contact chatter") as one:
+        sim.simulate(cheap, model.wheel, hard, 0.08, flat, start=0.3)
+    with pytest.raises(sim.DivergenceError, match="contact chatter") as info:
+        vehicle_simulation.simulate_vehicle(
+            vehicle_green.single_wheel(cheap), model.wheel, hard, 0.08, flat, start=0.3
+        )
+    assert info.value.time_s == pytest.approx(one.value.time_s, abs=1e-12)
+    part = info.value.result
+    assert part.time_s[-1] < info.value.time_s and part.n_steps == one.value.result.n_steps
+    np.testing.assert_allclose(part.force_n, one.value.result.force_n, rtol=1e-12, atol=1e-6)
+
+
 def test_progress_and_step_count(cheap, model):
     calls = []
     result = run(cheap, model, 1.0, progress=lambda stage, x: calls.append((stage, x)))

@@ -20,7 +20,10 @@ from wheelrail_ros.model import green_table as gt
 from wheelrail_ros.model import parameters
 from wheelrail_ros.model import speed_profile as sp
 from wheelrail_ros.model import speed_rows as sr
+from wheelrail_ros.model import speed_simulation as ssim
 from wheelrail_ros.model import stepper as st
+from wheelrail_ros.model import vehicle_green as vg
+from wheelrail_ros.model import vehicle_simulation as vsim
 from wheelrail_ros.model import vehicle_stepper as vs
 
 CHEAP = gm.GreenMatrixSettings(speed=25, dt=1e-4, memory=0.05, fmax_hz=2000, df_hz=4, nodes=10)
@@ -56,6 +59,41 @@ def test_constant_speed_through_the_speed_rows_is_the_stepper(model, table, bloc
     assert ra["force"].max() > 1.2e5  # the indentation hits
     for key in ("force", "wheel_displacement", "rail_displacement"):
         np.testing.assert_allclose(rb[key][:, 0], ra[key], rtol=1e-12, atol=1e-12 * 1e5)
+
+
+@pytest.mark.parametrize("offsets", [(0.0,), (0.0, 2.5)])
+def test_simulate_speed_at_constant_speed_is_simulate_vehicle(model, table, offsets):
+    # The two batch paths share the run and the result: at a constant grid speed whose
+    # steps lie on the rows' grid, every history, setting and statistic is the same.
+    green = gm.compute_green_matrix(model.track, CHEAP, table=table)
+    vehicle = vg.single_wheel(green) if len(offsets) == 1 else vg.compute_vehicle_green(
+        green, offsets)  # fmt: skip
+    rough = ex.Sine(wavelength=0.06, amplitude=10e-6)
+    hit = len(offsets) - 1  # the last wheel has a flat, met at its own contact position
+    own = {hit: ex.Indentation(depth=0.35e-3, length=0.06, centre=1.2 - offsets[hit])}
+    a = vsim.simulate_vehicle(vehicle, model.wheel, model.contact, 0.06, rough, own, start=0.3)
+    rows = sr.SpeedRows(table, offsets, [20.0, 25.0, 30.0], rows_per_bay=240, weights="exact")
+    flat = sp.SpeedProfile.constant_acceleration(25.0, 0.0, 0.06)
+    b = ssim.simulate_speed(rows, model.wheel, model.contact, flat, 0.06, rough, own, start=0.3)
+    assert a.offsets == b.offsets and a.defects is None and b.defects is None
+    assert a.wheels[hit].force_n.max() > 1.2e5  # the flat hits
+    for wa, wb in zip(a.wheels, b.wheels, strict=True):
+        np.testing.assert_array_equal(wa.time_s, wb.time_s)
+        np.testing.assert_allclose(wb.position_m, wa.position_m, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(wb.roughness_m, wa.roughness_m, rtol=0, atol=1e-15)
+        for key in ("force_n", "wheel_displacement_m", "rail_displacement_m"):
+            np.testing.assert_allclose(getattr(wb, key), getattr(wa, key), rtol=1e-12,
+                                       atol=1e-12 * np.abs(getattr(wa, key)).max())  # fmt: skip
+        meta_a, meta_b = wa.metadata(), wb.metadata()
+        assert meta_a["green"] == {**meta_b["green"], "speed": 25}  # the mean of 25.0s
+        meta_a.pop("green"), meta_b.pop("green")
+        assert meta_b == meta_a
+        np.testing.assert_array_equal(wb.speed_history_m_s, 25.0)
+    sa, sb = a.summary(), b.summary()
+    for key in ("force_min_n", "force_max_n", "force_mean_n", "force_rms_dynamic_n"):
+        assert sb[key] == pytest.approx(sa[key], rel=1e-12)
+    assert (sb["window_s"], sb["bays"], sb["peak_wheel"]) == (
+        sa["window_s"], sa["bays"], sa["peak_wheel"])  # fmt: skip
 
 
 @pytest.mark.parametrize("offsets", [(0.0,), (0.0, 2.5)])

@@ -99,9 +99,10 @@ def vehicle_document(
 ) -> dict[str, Any]:
     """``wheelrail simulate --wheels``: the run, histories and plot; returns the JSON dict."""
     from ..model.vehicle_simulation import simulate_vehicle
+    from . import _defects
+    from ._guards import partial_output
 
     offsets = args.wheels
-    from . import _defects
 
     own, own_specs = wheel_defects(args, len(offsets))
     if getattr(args, "support_defect", None) and args.green is not None:
@@ -110,7 +111,7 @@ def vehicle_document(
     rows = None
     if getattr(args, "support_defect", None):
         rows = _defects.rows_for(args, model.track, vehicle)
-    with progress_bar(args.quiet, "simulate") as progress:
+    with progress_bar(args.quiet, "simulate") as progress, partial_output(args.output):
         result = simulate_vehicle(
             vehicle, model.wheel, model.contact, args.duration, exc, own,
             start=args.start, initial=args.initial, coupling=args.coupling,
