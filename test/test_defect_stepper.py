@@ -260,6 +260,22 @@ def test_cli_hostile_defects(script, cache, tmp_path, spec, message) -> None:  #
     assert message in _one_error(proc)
 
 
+@pytest.mark.parametrize(
+    "command",
+    [["simulate", "--duration", "0.01"], ["simulate", "--duration", "0.01", "--wheels", "0,2.5"],
+     ["simulate", "--duration", "0.01", "--acceleration", "-2"], ["precompute"]],
+)
+def test_cli_refuses_a_defect_between_sleepers_before_any_work(script, tmp_path, command) -> None:  # noqa: ANN001
+    """0.3 m is no sleeper: one line, exit 2, and nothing computed (the cache stays empty)."""
+    empty = tmp_path / "cache"
+    empty.mkdir()
+    proc = _cli(script, empty, tmp_path, *command, *CHEAP, "-q", "--support-defect", "0:voided",
+                "--support-defect", "0.3:voided")  # fmt: skip
+    line = _one_error(proc)
+    assert "support defect at 0.3 m: not at a sleeper, a multiple of the bay d = 0.6 m" in line
+    assert list(empty.iterdir()) == []
+
+
 def test_any_speed_and_two_wheels(cache) -> None:  # noqa: ANN001
     """Defects through the varying-speed rows and with two wheels, the same one stepper."""
     from wheelrail_ros.model import speed_profile, speed_simulation

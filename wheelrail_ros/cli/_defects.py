@@ -35,10 +35,19 @@ def add_options(group: Any, *, simulate: bool = True) -> None:
 
 
 def checked(args: argparse.Namespace, track: Any) -> tuple[Any, ...]:
-    """Return the --support-defect list validated for the time domain (one-line errors)."""
-    from ..model import defect_sources, defects
+    """Return the --support-defect list validated for the time domain (one-line errors).
+
+    Cheap (no matrix, no numba for a position between sleepers): the commands call it
+    before any work.
+    """
+    if not getattr(args, "support_defect", None):
+        return ()
+    from ..model import defects  # imported by the option's parser already
 
     try:
+        defects.check(track, args.support_defect, linear=False)  # positions, one per sleeper
+        from ..model import defect_sources
+
         return defect_sources.check_time_domain(track, args.support_defect)
     except defects.DefectError as exc:
         raise CLIError(f"--support-defect: {exc}") from None

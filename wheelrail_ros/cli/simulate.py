@@ -401,6 +401,7 @@ def simulate_document(args: argparse.Namespace, loaded_green: Any = None) -> dic
     if args.green is None:  # else dt is the file's, and simulate() counts the steps
         check_run(args.duration, args.dt if args.dt is not None else DEFAULT_DT)
     model = _model(args)
+    _defects.checked(args, model.track)  # a bad --support-defect: refused before any work
     exc, specs = _excitation(args.excitation)
     contact_law = "linear" if args.linear is not None else "hertz"
     if _speed.varying(args):
