@@ -239,6 +239,40 @@ def test_cli_simulate_and_files(script, cache, tmp_path) -> None:  # noqa: ANN00
     assert "made for the support defects 0:voided" in line
 
 
+def test_cli_output_has_the_defect_sleepers_columns(script, cache, tmp_path) -> None:  # noqa: ANN001
+    """-o carries each correction force and its receiver, named by sleeper, as the library."""
+    dfs = ["--support-defect", "0:voided", "--support-defect", "0.6:pad.stiffness_z=2e7"]
+    run = ["simulate", *CHEAP, "--defect-zone", "3", "--start", "-0.96", "-q", *dfs]
+    assert _cli(script, cache, tmp_path, *run, "--duration", "0.05", "-o", "one.csv"
+                ).returncode == 0  # fmt: skip
+    with open(tmp_path / "one.csv") as fh:
+        header = fh.readline().strip().split(",")
+    table = np.loadtxt(tmp_path / "one.csv", delimiter=",", skiprows=1)
+    names = ["defect_0m_ballast_correction_force_n", "defect_0m_sleeper_displacement_m",
+             "defect_0.6m_pad_correction_force_n", "defect_0.6m_pad_compression_m"]
+    assert header[-4:] == names and table.shape == (250, len(header))
+    green = _green(cache, 24.0, 2e-4, 0.02, 2000.0)
+    parsed = [defects.Defect.voided(0.0), defects.parse("0.6:pad.stiffness_z=2e7")]
+    _, out, rows = _run(green, parsed, 250, -0.96, zone=3.0, cache=cache)
+    r = rows.receivers(out)
+    assert np.allclose(table[:, header.index("force_n")], out["force"][:, 0], rtol=1e-12)
+    for k, (name, ref) in enumerate(zip(names, (r["correction_force"][:, 0],
+                                               r["sleeper_displacement"][:, 0],
+                                               r["correction_force"][:, 1],
+                                               r["pad_compression"][:, 1]), strict=True)):
+        assert np.allclose(table[:, header.index(name)], ref, rtol=1e-12, atol=0), name
+        assert np.abs(ref).max() > (1e3 if k % 2 == 0 else 1e-5)  # the void carries kN, mm
+    # several wheels (npz) and varying speed: the same columns beside the wheels'
+    for extra, n_wheels in ((["--wheels", "0,2.5"], 2), (["--acceleration", "-10"], 1)):
+        proc = _cli(script, cache, tmp_path, *run, "--duration", "0.02", *extra, "-o", "r.npz")
+        assert proc.returncode == 0, proc.stderr
+        with np.load(tmp_path / "r.npz", allow_pickle=False) as npz:
+            assert set(names) <= set(npz.files)
+            force = npz["force_n_0" if n_wheels == 2 else "force_n"]
+            assert npz[names[0]].shape == force.shape == (100,)
+            assert np.abs(npz[names[0]]).max() > 100.0
+
+
 @pytest.mark.parametrize(
     ("spec", "message"),
     [

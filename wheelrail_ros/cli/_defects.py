@@ -151,6 +151,29 @@ def document(result: Any, window: tuple[float, float] | None) -> dict[str, Any]:
     }
 
 
+def columns(run: Any) -> dict[str, Any]:
+    """Return ``-o``'s columns of the defect sleepers (none without defects), per step.
+
+    Per correction force, named by its sleeper's position x (``{x:g}``, m) and kind:
+    ``defect_<x>m_ballast_correction_force_n`` and ``defect_<x>m_sleeper_displacement_m``
+    (a ballast source), or ``defect_<x>m_pad_correction_force_n`` and
+    ``defect_<x>m_pad_compression_m`` (a pad pair); downward, SI, as the JSON's
+    ``defect_sources``.
+    """
+    extra = getattr(run, "defects", None)
+    if extra is None:
+        return {}
+    rows = extra["rows"]
+    cols: dict[str, Any] = {}
+    for s in range(rows.n_sources):
+        x = float(rows.sleeper_positions[int(rows.sources.sleeper[s])])
+        kind = "pad" if rows.sources.kind[s] == 1 else "ballast"
+        recv = "pad_compression" if kind == "pad" else "sleeper_displacement"
+        cols[f"defect_{x:g}m_{kind}_correction_force_n"] = extra["correction_force"][:, s]
+        cols[f"defect_{x:g}m_{recv}_m"] = extra[recv][:, s]
+    return cols
+
+
 def run_single(
     args: argparse.Namespace, matrix: Any, data: Any, model: Any, exc: Any, contact_law: str,
     progress: Any,

@@ -159,8 +159,11 @@ def speed_document(
     s = result.wheels[0].green
     source = f"green table (speed range {lo:g} .. {hi:g} m/s)"
     if args.wheels is None:
+        from . import _defects
+
         return simulate.result_document(
-            args, model, result.wheels[0], source, s, specs, speed_keys
+            args, model, result.wheels[0], source, s, specs, speed_keys,
+            columns=_defects.columns(result),
         )
     return _vehicle.result_document(
         args, model, result, source, s, specs, own_specs, contact_law, speed_keys

@@ -199,11 +199,14 @@ _UNITS = (
 
 
 def _save(path: str, kind: str, result: Any) -> None:
+    from . import _defects
+
     cols: dict[str, np.ndarray] = {"time_s": result.wheels[0].time_s}
     for i, w in enumerate(result.wheels):
         for name, values in w.columns().items():
             if name != "time_s":
                 cols[f"{name}_{i}"] = values
+    cols.update(_defects.columns(result))  # the support defects' sleepers, if any
     if kind == ".csv":
         with open(path, "w", newline="") as fh:
             writer = csv.writer(fh, lineterminator="\n")

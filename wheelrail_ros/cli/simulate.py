@@ -426,14 +426,18 @@ def simulate_document(args: argparse.Namespace, loaded_green: Any = None) -> dic
                 sleeper=args.sleeper, progress=progress,
             )  # fmt: skip
     extra = {} if run is None else _defects.document(run, args.window)
-    return result_document(args, model, result, green_source, matrix.settings, specs, extra)
+    return result_document(args, model, result, green_source, matrix.settings, specs, extra,
+                           columns=_defects.columns(run))  # fmt: skip
 
 
 def result_document(
     args: argparse.Namespace, model: parameters.Model, result: Any, green_source: str,
-    s: Any, specs: list[str], speed: dict[str, Any],
+    s: Any, specs: list[str], speed: dict[str, Any], columns: dict[str, Any] | None = None,
 ) -> dict[str, Any]:  # fmt: skip
-    """Return the ``--json`` document of a one-wheel run (``speed``: varying-speed keys)."""
+    """Return the ``--json`` document of a one-wheel run (``speed``: varying-speed keys).
+
+    ``columns``: more -o columns (the support defects' sleepers, ``_defects.columns``).
+    """
     from ..model import simulation
 
     summary = result.summary(args.window)
@@ -443,9 +447,9 @@ def result_document(
         spectrum = np.column_stack([f, a])
     output_kind = None if args.output is None else Path(args.output).suffix.lower()
     if output_kind == ".csv":
-        result.save_csv(args.output)
+        result.save_csv(args.output, columns)
     elif output_kind == ".npz":
-        result.save_npz(args.output)
+        result.save_npz(args.output, columns)
     meta = result.metadata()
     inputs: dict[str, Any] = {
         "track": _track_label(args),

@@ -346,12 +346,13 @@ class SimulationResult:
             cols["speed_m_s"] = self.speed_history_m_s
         return cols
 
-    def save_csv(self, path: str | Path) -> None:
+    def save_csv(self, path: str | Path, extra: dict[str, Real] | None = None) -> None:
         """Write the histories as CSV, one row per step; the header names carry the units.
 
         Floats are written with 17 significant digits (they read back exactly).
+        ``extra``: more columns of one value per step (the support defects' sleepers).
         """
-        cols = self.columns()
+        cols = {**self.columns(), **(extra or {})}
         data = np.column_stack(list(cols.values()))
         with open(path, "w", newline="") as fh:
             writer = csv.writer(fh, lineterminator="\n")
@@ -359,14 +360,18 @@ class SimulationResult:
             for row in data:
                 writer.writerow([repr(float(v)) for v in row])
 
-    def save_npz(self, path: str | Path) -> None:
-        """Write the histories and the settings (``metadata_json``) to .npz, no pickle."""
+    def save_npz(self, path: str | Path, extra: dict[str, Real] | None = None) -> None:
+        """Write the histories and the settings (``metadata_json``) to .npz, no pickle.
+
+        ``extra``: more arrays by name (the support defects' sleepers; not read back).
+        """
         meta = {"format": FORMAT_NAME, "version": FORMAT_VERSION, "wheelrail_ros": __version__}
         meta.update(self.metadata())
         arrays = {name: getattr(self, name) for name in ARRAYS}
         arrays["iterations"] = self.iterations
         if self.speed_history_m_s is not None:
             arrays["speed_history_m_s"] = self.speed_history_m_s
+        arrays.update(extra or {})
         with open(path, "wb") as fh:
             np.savez(fh, metadata_json=np.array(json.dumps(meta, sort_keys=True)), **arrays)
 
