@@ -300,11 +300,10 @@ static double law_force(double delta, const Law *law, double *slope) {
 
 static double max2(double a, double b) { return a > b ? a : (b > a ? b : a); }
 
-/* _residual(): R = delta + C h(delta) - f into res (forces into p); returns max |R|. */
+/* _residual(): R = delta + C h(delta) - f into res, h into p, h' into slope; max |R|. */
 static double residual(int n, const double *delta, const double *f, double comp[][NW],
-                       const Law *laws, double *p, double *res) {
-    double slope;
-    for (int j = 0; j < n; j++) p[j] = law_force(delta[j], &laws[j], &slope);
+                       const Law *laws, double *p, double *res, double *slope) {
+    for (int j = 0; j < n; j++) p[j] = law_force(delta[j], &laws[j], &slope[j]);
     double worst = 0.0;
     for (int i = 0; i < n; i++) {
         double s = delta[i] - f[i];
@@ -346,46 +345,70 @@ static int lin_solve(int n, double jac[][NW], double *rhs) {
     return 1;
 }
 
-/* _solve_coupled(): P_i = law_i(f_i - sum_j comp_ij P_j) into p. Each wheel alone first
- * (the scalar solve); with coupling, Newton on the contact deflections with an active
- * set, backtracking, and nonlinear Gauss-Seidel sweeps as the safeguard. */
+/* _newton_step(): (I + C diag(h')) step = -R into step (Cramer's rule for two); 0 if
+ * singular. */
+static int newton_step(int n, double jac[][NW], double comp[][NW], const double *slope,
+                       const double *res, double *step) {
+    if (n == 2) {
+        double a = 1.0 + comp[0][0] * slope[0];
+        double b = comp[0][1] * slope[1];
+        double c = comp[1][0] * slope[0];
+        double d = 1.0 + comp[1][1] * slope[1];
+        double det = a * d - b * c;
+        if (det == 0.0 || !isfinite(det)) return 0;
+        step[0] = (-res[0] * d + res[1] * b) / det;
+        step[1] = (-res[1] * a + res[0] * c) / det;
+        return 1;
+    }
+    for (int i = 0; i < n; i++) {
+        for (int j = 0; j < n; j++) jac[i][j] = comp[i][j] * slope[j];
+        jac[i][i] += 1.0;
+        step[i] = -res[i];
+    }
+    return lin_solve(n, jac, step);
+}
+
+/* _solve_coupled(): P_i = law_i(f_i - sum_j comp_ij P_j) into p. On entry p holds the
+ * forces' prediction (the last step's). Each wheel alone first, with the others' predicted
+ * forces (the scalar solve); with coupling, Newton on the contact deflections with an
+ * active set, backtracking, and nonlinear Gauss-Seidel sweeps as the safeguard. */
 static void solve_coupled(int n, const double *f, double comp[][NW], const Law *laws, double *p,
                           int *iters) {
-    double delta[NW], res[NW], trial[NW], step[NW], jac[NW][NW], slope;
+    double delta[NW], res[NW], trial[NW], step[NW], slope[NW], jac[NW][NW], unused;
     int coupled = 0;
-    for (int i = 0; i < n; i++) {
-        p[i] = solve_contact(f[i], comp[i][i], &laws[i], &iters[i]);
+    for (int i = 0; i < n; i++)
         for (int j = 0; j < n; j++)
             if (j != i && comp[i][j] != 0.0) coupled = 1;
+    if (!coupled) { /* each wheel is exactly a single wheel */
+        for (int i = 0; i < n; i++) p[i] = solve_contact(f[i], comp[i][i], &laws[i], &iters[i]);
+        return;
     }
-    if (!coupled) return; /* each wheel is exactly a single wheel */
     for (int i = 0; i < n; i++) {
         double s = f[i];
-        for (int j = 0; j < n; j++) s -= comp[i][j] * p[j];
-        delta[i] = s;
+        for (int j = 0; j < n; j++)
+            if (j != i) s -= comp[i][j] * p[j];
+        trial[i] = s;
     }
+    for (int i = 0; i < n; i++) step[i] = solve_contact(trial[i], comp[i][i], &laws[i], &iters[i]);
     double scale = 0.0;
-    for (int i = 0; i < n; i++) scale = max2(scale, max2(fabs(f[i]), fabs(delta[i])));
+    for (int i = 0; i < n; i++) {
+        double s = f[i];
+        for (int j = 0; j < n; j++) s -= comp[i][j] * step[j];
+        delta[i] = s;
+        scale = max2(scale, max2(fabs(f[i]), fabs(s)));
+    }
     double tol = 1e-14 * scale;
-    double norm = residual(n, delta, f, comp, laws, p, res);
+    double norm = residual(n, delta, f, comp, laws, p, res, slope);
     int extra = 0;
     while (norm > tol && extra < WR_MAX_ITERATIONS) {
         extra++;
-        for (int i = 0; i < n; i++) {
-            for (int j = 0; j < n; j++) {
-                law_force(delta[j], &laws[j], &slope);
-                jac[i][j] = comp[i][j] * slope;
-            }
-            jac[i][i] += 1.0;
-            step[i] = -res[i];
-        }
         int accepted = 0;
         double next = norm;
-        if (lin_solve(n, jac, step)) {
+        if (newton_step(n, jac, comp, slope, res, step)) {
             double t = 1.0;
             for (int k = 0; k < 40; k++) {
                 for (int i = 0; i < n; i++) trial[i] = delta[i] + t * step[i];
-                next = residual(n, trial, f, comp, laws, p, res);
+                next = residual(n, trial, f, comp, laws, p, res, slope);
                 if (next < norm) {
                     accepted = 1;
                     break;
@@ -407,19 +430,19 @@ static void solve_coupled(int n, const double *f, double comp[][NW], const Law *
         for (int i = 0; i < n; i++) {
             double s = f[i];
             for (int j = 0; j < n; j++)
-                if (j != i) s -= comp[i][j] * law_force(delta[j], &laws[j], &slope);
+                if (j != i) s -= comp[i][j] * law_force(delta[j], &laws[j], &unused);
             int it;
             double pi = solve_contact(s, comp[i][i], &laws[i], &it);
             delta[i] = s - comp[i][i] * pi;
         }
-        next = residual(n, delta, f, comp, laws, p, res);
+        next = residual(n, delta, f, comp, laws, p, res, slope);
         if (!(next < norm)) {
             norm = next;
             break; /* at round-off: nothing decreases any more */
         }
         norm = next;
     }
-    residual(n, delta, f, comp, laws, p, res);
+    residual(n, delta, f, comp, laws, p, res, slope);
     for (int i = 0; i < n; i++) iters[i] += extra;
 }
 
@@ -628,6 +651,7 @@ static void advance(Model *m, const double *zr, const double *p0, const double *
         for (int j = 0; j < NW; j++) comp[i][j] = amat[i][j];
         comp[i][i] = amat[i][i] + cw[i];
         laws[i] = law_of(s, i);
+        p[i] = s->p[i]; /* the prediction the coupled solve starts from */
     }
     solve_coupled(NW, f, comp, laws, p, iters);
     head = (head - 1 + n_lags) % n_lags;

@@ -138,3 +138,124 @@ def history_range(
     for m in range(max(lo, e), hi):
         total += last[row, m - e] * window[m - 1]
     return total
+
+
+# -- several rows over one window --------------------------------------------------------
+@_jit_sum
+def _dot4(w0, w1, w2, w3, x) -> tuple[float, float, float, float]:  # noqa: ANN001
+    """Four sums ``sum_k w_q[k] x[k]`` in one pass over ``x`` (zero-based views)."""
+    t0 = t1 = t2 = t3 = 0.0
+    for k in range(x.size):
+        xk = x[k]
+        t0 += np.float64(w0[k]) * xk
+        t1 += np.float64(w1[k]) * xk
+        t2 += np.float64(w2[k]) * xk
+        t3 += np.float64(w3[k]) * xk
+    return t0, t1, t2, t3
+
+
+@_jit_sum
+def _dot2(w0, w1, x) -> tuple[float, float]:  # noqa: ANN001
+    """Two sums ``sum_k w_q[k] x[k]`` in one pass over ``x`` (zero-based views)."""
+    t0 = t1 = 0.0
+    for k in range(x.size):
+        xk = x[k]
+        t0 += np.float64(w0[k]) * xk
+        t1 += np.float64(w1[k]) * xk
+    return t0, t1
+
+
+@_jit
+def _part_rows(
+    a: npt.NDArray, rows: npt.NDArray[np.int64], q: int, n: int, first: int, last: int,
+    window: Real, out: Real, scale: Real, scaled: bool,
+) -> None:  # fmt: skip
+    """``out[t] += c_t sum_{first<=m<last} a[rows[t], m] window[m-1]`` for t = q .. q+n-1.
+
+    ``c_t = scale[rows[t]]`` if ``scaled``, else 1. Rows are summed four, then two at
+    a time in one pass over the window.
+    """
+    x = window[first - 1 : last - 1]
+    t = q
+    while t + 4 <= q + n:
+        s0, s1, s2, s3 = _dot4(
+            a[rows[t], first:last], a[rows[t + 1], first:last], a[rows[t + 2], first:last],
+            a[rows[t + 3], first:last], x,
+        )  # fmt: skip
+        if scaled:
+            s0 *= scale[rows[t]]
+            s1 *= scale[rows[t + 1]]
+            s2 *= scale[rows[t + 2]]
+            s3 *= scale[rows[t + 3]]
+        out[t] += s0
+        out[t + 1] += s1
+        out[t + 2] += s2
+        out[t + 3] += s3
+        t += 4
+    if t + 2 <= q + n:
+        s0, s1 = _dot2(a[rows[t], first:last], a[rows[t + 1], first:last], x)
+        if scaled:
+            s0 *= scale[rows[t]]
+            s1 *= scale[rows[t + 1]]
+        out[t] += s0
+        out[t + 1] += s1
+        t += 2
+    if t < q + n:
+        s0 = history_part(a[rows[t]], window, first, last)
+        out[t] += scale[rows[t]] * s0 if scaled else s0
+
+
+@_jit
+def history_rows(
+    head: Real,
+    body: npt.NDArray[np.int16],
+    scale: Real,
+    tail: npt.NDArray[np.float32],
+    last: Real,
+    split: npt.NDArray[np.int64],
+    rows: npt.NDArray[np.int64],
+    n: int,
+    lo: int,
+    hi: int,
+    window: Real,
+    out: Real,
+) -> None:
+    """``out[t] = sum_{lo<=m<hi, m>=1} w[rows[t], m] window[m-1]`` for ``t < n``, one pass.
+
+    :func:`history_range` for several rows of a :class:`WeightRows` stack over the
+    same window and lag range. Each part of the rows (head, body or tail, last) is
+    read together with one pass over the window (the N-wheel kernel: every receiver
+    of a source, every interpolation term of a lag block). Consecutive rows with
+    the same ``split`` are summed together. A single row is :func:`history_range`.
+    """
+    if n == 1:
+        out[0] = history_range(head, body, scale, tail, last, split, rows[0], lo, hi, window)
+        return
+    n_last = last.shape[1]
+    n_lags = body.shape[1] if n_last > 0 else max(head.shape[1], body.shape[1], tail.shape[1])
+    lo = max(lo, 1)
+    hi = min(hi, n_lags)
+    e = n_lags - n_last
+    for t in range(n):
+        out[t] = 0.0
+    if hi <= lo:
+        return
+    q = 0
+    while q < n:
+        s = split[rows[q]]
+        r = q + 1
+        while r < n and split[rows[r]] == s:
+            r += 1
+        if min(hi, s) > lo:
+            _part_rows(head, rows, q, r - q, lo, min(hi, s), window, out, scale, False)
+        a = max(lo, s)
+        b = min(hi, e)
+        if b > a:
+            if body.shape[1] > 0:
+                _part_rows(body, rows, q, r - q, a, b, window, out, scale, True)
+            else:
+                _part_rows(tail, rows, q, r - q, a, b, window, out, scale, False)
+        for t in range(q, r):
+            for m in range(max(lo, e), hi):
+                out[t] += last[rows[t], m - e] * window[m - 1]
+        q = r

@@ -27,7 +27,7 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-from ._history import _jit, history_part, history_range
+from ._history import _jit, history_part, history_range, history_rows
 from ._layout import (
     _F_P,
     _F_P0,
@@ -64,6 +64,23 @@ def _term_sum(
     return history_range(head, body, scale, tail, last, split, row, lo, hi, window)
 
 
+def slot_groups(lo: npt.ArrayLike, hi: npt.ArrayLike) -> npt.NDArray[np.int64]:
+    """Return the starts of the runs of term slots with one lag range, and the end."""
+    lo, hi = np.asarray(lo, dtype=np.int64), np.asarray(hi, dtype=np.int64)
+    new = np.flatnonzero((np.diff(lo) != 0) | (np.diff(hi) != 0)) + 1
+    return np.concatenate(([0], new, [lo.size])).astype(np.int64)
+
+
+def kernel_work(n_unknowns: int, lo: npt.ArrayLike, hi: npt.ArrayLike) -> tuple:
+    """Return the scratch arrays of :func:`_advance_vehicle` (its arguments after ``out``)."""
+    u, n_slots = n_unknowns, int(np.asarray(lo).size)
+    return (
+        np.zeros((6, u)), np.zeros((5 + u, u)), np.zeros((u, u)), np.zeros((u, u)),
+        slot_groups(lo, hi), np.zeros((2, u * n_slots), dtype=np.int64),
+        np.zeros((2, u * n_slots)),
+    )  # fmt: skip
+
+
 @_jit
 def _advance_vehicle(
     head: Real,
@@ -91,6 +108,9 @@ def _advance_vehicle(
     solve_work: Real,
     comp: Real,
     amat: Real,
+    groups: npt.NDArray[np.int64],
+    g_idx: npt.NDArray[np.int64],
+    g_work: Real,
 ) -> None:
     """Advance ``roughness.shape[0]`` steps of all unknowns in place; see the module docstring.
 
@@ -98,10 +118,12 @@ def _advance_vehicle(
     (the single-wheel layout, doubled so that a window is contiguous). For the
     unknowns past the wheels, ``roughness[k, u]`` is a known displacement added to
     the receiver's (0 for a plain defect) and ``static_load``/``wheel_in`` are unused.
+    ``groups`` are the starts of the runs of term slots with one lag range (and its
+    end), :func:`slot_groups`; ``g_idx`` (2, U L) and ``g_work`` (2, U L) are scratch.
     """
     n_unknowns = fstate.shape[0]
     n_lags = istate[3]
-    n_terms = t_lo.size
+    n_static = head.shape[0]
     b, f, cw, zfree, p, iters = (
         scratch[0], scratch[1], scratch[2], scratch[3], scratch[4], scratch[5],
     )  # fmt: skip
@@ -109,27 +131,48 @@ def _advance_vehicle(
         n = istate[_I_STEP] + 1
         ring = istate[_I_HEAD]
         # (1)-(2): the weight terms of every receiver/source pair, the history of eq. (40).
+        # Per source and lag range, the rows of all its terms are summed in one pass
+        # over the source's window (history_rows).
         for i in range(n_unknowns):
-            total = 0.0
+            b[i] = 0.0
             for j in range(n_unknowns):
-                base = 2 * n_lags * j + ring
-                window = buf[base : base + n_lags - 1]
-                a0 = 0.0
-                for ell in range(n_terms):
-                    r = t_row[k, i, j, ell]
-                    if r < 0:
-                        continue
-                    c = t_coef[k, i, j, ell]
-                    part = _term_sum(
-                        head, body, scale, tail, last, split, d64, r, t_lo[ell], t_hi[ell],
-                        window,
-                    )  # fmt: skip
-                    total += part if c == 1.0 else c * part
-                    if t_lo[ell] == 0:
-                        w0 = head[r, 0] if r < head.shape[0] else d64[r - head.shape[0], 0]
-                        a0 += w0 if c == 1.0 else c * w0
-                amat[i, j] = a0
-            b[i] = total
+                amat[i, j] = 0.0
+        for j in range(n_unknowns):
+            base = 2 * n_lags * j + ring
+            window = buf[base : base + n_lags - 1]
+            for g in range(groups.size - 1):
+                l0, l1 = groups[g], groups[g + 1]
+                lo, hi = t_lo[l0], t_hi[l0]
+                n_t = 0
+                for i in range(n_unknowns):
+                    for ell in range(l0, l1):
+                        r = t_row[k, i, j, ell]
+                        if r < 0:
+                            continue
+                        c = t_coef[k, i, j, ell]
+                        if lo == 0:
+                            w0 = head[r, 0] if r < n_static else d64[r - n_static, 0]
+                            amat[i, j] += w0 if c == 1.0 else c * w0
+                        if r >= n_static:
+                            part = _term_sum(
+                                head, body, scale, tail, last, split, d64, r, lo, hi, window
+                            )
+                            b[i] += part if c == 1.0 else c * part
+                        else:
+                            g_idx[0, n_t] = r
+                            g_idx[1, n_t] = i
+                            g_work[0, n_t] = c
+                            n_t += 1
+                if n_t == 0:
+                    continue
+                history_rows(
+                    head, body, scale, tail, last, split, g_idx[0], n_t, lo, hi, window,
+                    g_work[1],
+                )  # fmt: skip
+                for t in range(n_t):
+                    c = g_work[0, t]
+                    part = g_work[1, t]
+                    b[g_idx[1, t]] += part if c == 1.0 else c * part
         # (3): the wheels (eqs. (38)-(39)) and every unknown's law, solved together.
         for i in range(n_unknowns):
             if i >= n_wheels:
@@ -151,6 +194,7 @@ def _advance_vehicle(
             for j in range(n_unknowns):
                 comp[i, j] = amat[i, j]
             comp[i, i] = amat[i, i] + cw[i]
+            p[i] = fstate[i, _F_P]  # the prediction the coupled solve starts from
         _solve_coupled(f, comp, params, p, iters, solve_work, fstate[:, _F_S], dt)
         # (4): the new state and the ring buffers.
         ring = (ring - 1) % n_lags

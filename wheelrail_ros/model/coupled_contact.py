@@ -111,12 +111,16 @@ def _law(delta: float, params: Real, prev: float = 0.0, dt: float = 1.0) -> tupl
 
 @_jit
 def _residual(
-    delta: Real, f: Real, comp: Real, params: Real, p: Real, res: Real, prev: Real, dt: float
-) -> float:
-    """``R = delta + C h(delta) - f`` into ``res`` (forces into ``p``); returns max |R|."""
+    delta: Real, f: Real, comp: Real, params: Real, p: Real, res: Real, slope: Real, prev: Real,
+    dt: float,
+) -> float:  # fmt: skip
+    """``R = delta + C h(delta) - f`` into ``res``, ``h`` into ``p``, ``h'`` into ``slope``.
+
+    Returns max |R|.
+    """
     n = delta.size
     for j in range(n):
-        p[j] = _law(delta[j], params[j], prev[j], dt)[0]
+        p[j], slope[j] = _law(delta[j], params[j], prev[j], dt)
     worst = 0.0
     for i in range(n):
         s = delta[i] - f[i]
@@ -125,6 +129,29 @@ def _residual(
         res[i] = s
         worst = max(worst, abs(s))
     return worst
+
+
+@_jit
+def _newton_step(jac: Real, comp: Real, slope: Real, res: Real, step: Real) -> bool:
+    """Solve ``(I + C diag(h')) step = -R`` into ``step`` (the Newton step); False if singular."""
+    n = res.size
+    if n == 2:  # the bogie: Cramer's rule
+        a = 1.0 + comp[0, 0] * slope[0]
+        b = comp[0, 1] * slope[1]
+        c = comp[1, 0] * slope[0]
+        d = 1.0 + comp[1, 1] * slope[1]
+        det = a * d - b * c
+        if det == 0.0 or not math.isfinite(det):
+            return False
+        step[0] = (-res[0] * d + res[1] * b) / det
+        step[1] = (-res[1] * a + res[0] * c) / det
+        return True
+    for i in range(n):
+        for j in range(n):
+            jac[i, j] = comp[i, j] * slope[j]
+        jac[i, i] += 1.0
+        step[i] = -res[i]
+    return _lin_solve(jac, step)
 
 
 @_jit
@@ -161,48 +188,55 @@ def _solve_coupled(
 ) -> None:
     """Solve ``P_i = law_i(f_i - sum_j comp_ij P_j)`` into ``p``, iterations into ``iters``.
 
-    ``work`` is scratch of shape (4 + n, n); ``prev`` the previous deflections (the
-    rate terms of ``LAW_PIECEWISE``) and ``dt`` the step.
+    On entry ``p`` holds a prediction of the forces (the last step's; zeros will
+    do): each unknown's scalar solve starts with the others' predicted forces, so
+    that the Newton iteration that follows starts close. ``work`` is scratch of
+    shape (5 + n, n); ``prev`` the previous deflections (the rate terms of
+    ``LAW_PIECEWISE``) and ``dt`` the step.
     """
     n = f.size
-    delta, res, trial, step = work[0], work[1], work[2], work[3]
-    jac = work[4:]
+    delta, res, trial, step, slope = work[0], work[1], work[2], work[3], work[4]
+    jac = work[5:]
     coupled = False
     for i in range(n):
-        pi, it = _solve_law(f[i], comp[i, i], params[i], prev[i], dt)
-        p[i] = pi
-        iters[i] = it
         for j in range(n):
             if j != i and comp[i, j] != 0.0:
                 coupled = True
     if not coupled:
-        return  # each wheel is exactly a single wheel
-    # Contact deflections consistent with the others' forces, then Newton on them.
+        for i in range(n):  # each wheel is exactly a single wheel
+            p[i], iters[i] = _solve_law(f[i], comp[i, i], params[i], prev[i], dt)
+        return
     for i in range(n):
         s = f[i]
         for j in range(n):
-            s -= comp[i, j] * p[j]
-        delta[i] = s
+            if j != i:
+                s -= comp[i, j] * p[j]
+        trial[i] = s
+    for i in range(n):
+        pi, it = _solve_law(trial[i], comp[i, i], params[i], prev[i], dt)
+        step[i] = pi
+        iters[i] = it
+    # Contact deflections consistent with the others' forces, then Newton on them.
     scale = 0.0
     for i in range(n):
-        scale = max(scale, abs(f[i]), abs(delta[i]))
+        s = f[i]
+        for j in range(n):
+            s -= comp[i, j] * step[j]
+        delta[i] = s
+        scale = max(scale, abs(f[i]), abs(s))
     tol = 1e-14 * scale
-    norm = _residual(delta, f, comp, params, p, res, prev, dt)
+    norm = _residual(delta, f, comp, params, p, res, slope, prev, dt)
     extra = 0
     while norm > tol and extra < MAX_ITERATIONS:
         extra += 1
-        for i in range(n):
-            for j in range(n):
-                jac[i, j] = comp[i, j] * _law(delta[j], params[j], prev[j], dt)[1]
-            jac[i, i] += 1.0
-            step[i] = -res[i]
         accepted = False
-        if _lin_solve(jac, step):
+        new = norm
+        if _newton_step(jac, comp, slope, res, step):
             t = 1.0
             for _ in range(40):
                 for i in range(n):
                     trial[i] = delta[i] + t * step[i]
-                new = _residual(trial, f, comp, params, p, res, prev, dt)
+                new = _residual(trial, f, comp, params, p, res, slope, prev, dt)
                 if new < norm:
                     accepted = True
                     break
@@ -224,12 +258,12 @@ def _solve_coupled(
                     s -= comp[i, j] * _law(delta[j], params[j], prev[j], dt)[0]
             pi, _ = _solve_law(s, comp[i, i], params[i], prev[i], dt)
             delta[i] = s - comp[i, i] * pi
-        new = _residual(delta, f, comp, params, p, res, prev, dt)
+        new = _residual(delta, f, comp, params, p, res, slope, prev, dt)
         if not new < norm:
             norm = new
             break  # at round-off: nothing decreases any more
         norm = new
-    _residual(delta, f, comp, params, p, res, prev, dt)
+    _residual(delta, f, comp, params, p, res, slope, prev, dt)
     for i in range(n):
         iters[i] += extra
 
@@ -271,7 +305,7 @@ def solve_coupled_contact(
         params[i, :8] = _contact_params(contact, loads[i], contact_law, 1.0, "wheel")
     p = np.zeros(n)
     iters = np.zeros(n)
-    _solve_coupled(f, comp, params, p, iters, np.zeros((4 + n, n)), np.zeros(n), 1.0)
+    _solve_coupled(f, comp, params, p, iters, np.zeros((5 + n, n)), np.zeros(n), 1.0)
     return p, iters
 
 

@@ -45,7 +45,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ._vehicle_inputs import lead_trajectory, step_inputs
-from ._vehicle_kernel import _advance_vehicle
+from ._vehicle_kernel import _advance_vehicle, kernel_work
 from .coupled_contact import N_PARAMS, SourceLaw, _contact_params
 from .excitation import Excitation
 from .green_rows import PRECISIONS, PeriodicRows, row_sums, static_rows
@@ -228,10 +228,7 @@ class VehicleStepper:
         self._params = np.zeros((u, N_PARAMS))
         for q, law in enumerate(self.laws):
             self._params[n + q] = law.params()
-        self._scratch = np.zeros((6, u))
-        self._solve_work = np.zeros((4 + u, u))
-        self._comp = np.zeros((u, u))
-        self._amat = np.zeros((u, u))
+        self._work = kernel_work(u, self.rows.lo, self.rows.hi)
         self.wheels: list[Wheel] = _per_wheel("wheels", wheels, n)
         self.contacts: list[Contact] = _per_wheel("contacts", contacts, n)
         self.set_parameters(self.wheels, self.contacts)
@@ -475,8 +472,7 @@ class VehicleStepper:
                 *self._static.arrays, d64, t_row, t_coef, r.lo, r.hi, self._buf,
                 self._istate, self._fstate, self._params, n, self.dt,
                 np.ascontiguousarray(zr[lo:hi]), np.ascontiguousarray(p0[lo:hi]),
-                np.ascontiguousarray(zw[lo:hi]), out[lo:hi], self._scratch, self._solve_work,
-                self._comp, self._amat,
+                np.ascontiguousarray(zw[lo:hi]), out[lo:hi], *self._work,
             )  # fmt: skip
             self._xs = xs[-n_lags:].copy()
         # The speed at the end is the last one given, not the last step's chord, so that
