@@ -310,6 +310,27 @@ def test_cli_refuses_a_defect_between_sleepers_before_any_work(script, tmp_path,
     assert list(empty.iterdir()) == []
 
 
+@pytest.mark.parametrize(
+    "extra",
+    [[], ["-p", "wheel_offsets:=[0.0, 2.5]"], ["-p", "speed_min:=20.0", "-p", "speed_max:=24.0"],
+     ["-p", "green_matrix_file:=/nonexistent/void.npz"]],
+)
+def test_node_refuses_a_defect_between_sleepers_before_any_work(tmp_path, extra) -> None:  # noqa: ANN001
+    """track_node: the same line (exit 1) before any matrix, even before a missing file."""
+    pytest.importorskip("rclpy")
+    from ament_index_python.packages import get_package_prefix
+
+    exe = Path(get_package_prefix("wheelrail_ros")) / "lib" / "wheelrail_ros" / "track_node"
+    env = {**os.environ, "WHEELRAIL_CACHE_DIR": str(tmp_path)}
+    proc = subprocess.run([str(exe), "--ros-args", *extra, "-p",
+                           'support_defects:=["0:voided", "0.3:voided"]'], env=env,
+                          capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert proc.returncode == 1 and "Traceback" not in proc.stderr, proc.stderr
+    assert proc.stderr.count("\n") == 1 and "parameter support_defects: support defect at 0.3 m: " \
+        "not at a sleeper" in proc.stderr, proc.stderr  # fmt: skip
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_any_speed_and_two_wheels(cache) -> None:  # noqa: ANN001
     """Defects through the varying-speed rows and with two wheels, the same one stepper."""
     from wheelrail_ros.model import speed_profile, speed_simulation
