@@ -40,6 +40,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from ._history import _jit
 from ._weights import REPRESENTATIONS, exact_rows
 from .green_rows import weight_stack
 from .stepper import convolution_weights
@@ -170,6 +171,7 @@ class SpeedRows:
         )
         _check_table(table, max(abs(d) for d in self.deltas), self.speed_range[1])
         self.lo, self.hi, self._mid = self._blocks(blocks)
+        self._mid = np.ascontiguousarray(self._mid, dtype=np.int64)
         if matrices is None:
             matrices = self.build_matrices()
         # The table's node arrays are not needed once the matrices are built: release them.
@@ -224,55 +226,75 @@ class SpeedRows:
     # -- the rows ---------------------------------------------------------------------
     def terms(self, xs: Real, first: int) -> tuple[npt.NDArray[np.int64], Real, Real]:
         """Four interpolation terms per lag block (module docstring; :mod:`~.green_rows`)."""
-        nl = self.n_lags
-        k = xs.size - nl
-        steps = np.arange(k)
-        lead = xs[nl:]
-        # Effective speed of each block's middle lag: D_m / (m dt).
-        v = (lead[:, None] - xs[nl + steps[:, None] - self._mid[None, :]]) / (
-            self._mid[None, :] * self.dt
-        )
-        n_v = self.speeds.size
-        s = np.clip(np.searchsorted(self.speeds, v, side="right") - 1, 0, max(0, n_v - 2))
-        if n_v > 1:
-            tv = (v - self.speeds[s]) / (self.speeds[s + 1] - self.speeds[s])
-            tv = np.clip(tv, 0.0, 1.0)
-        else:
-            tv = np.zeros_like(v)
-        tv = np.where(tv < _SNAP, 0.0, np.where(tv > 1.0 - _SNAP, 1.0, tv))
+        k = xs.size - self.n_lags
         n_u = self.n_unknowns
-        n_p = self.rows_per_bay
-        h = self.spacing / n_p
-        y = lead[:, None] - np.asarray(self.offsets)[None, :]  # receivers (K, N)
-        g = y / h
-        r0 = np.floor(g)
-        tx = g - r0
-        tx = np.where(tx < _SNAP, 0.0, np.where(tx > 1.0 - _SNAP, 1.0, tx))
-        r0 = r0.astype(np.int64) % n_p
-        r1 = (r0 + 1) % n_p
-        n_b = self._mid.size
-        t_row = np.full((k, n_u, n_u, 4 * n_b), -1, dtype=np.int64)
-        t_coef = np.zeros((k, n_u, n_u, 4 * n_b))
-        s1 = np.minimum(s + 1, n_v - 1)
-        for i in range(n_u):
-            for j in range(n_u):
-                q = self._index[i, j]
-                if q < 0:
-                    continue
-                base = q * n_v
-                for ell, (sv, wv, rr, wx) in enumerate(
-                    (
-                        (s, 1.0 - tv, r0[:, i, None], 1.0 - tx[:, i, None]),
-                        (s, 1.0 - tv, r1[:, i, None], tx[:, i, None]),
-                        (s1, tv, r0[:, i, None], 1.0 - tx[:, i, None]),
-                        (s1, tv, r1[:, i, None], tx[:, i, None]),
-                    )
-                ):
-                    c = wv * wx
-                    rows = (base + sv) * n_p + rr
-                    t_row[:, i, j, ell::4] = np.where(c != 0.0, rows, -1)
-                    t_coef[:, i, j, ell::4] = c
+        t_row = np.empty((k, n_u, n_u, 4 * self._mid.size), dtype=np.int64)
+        t_coef = np.empty(t_row.shape)
+        _speed_terms(
+            np.ascontiguousarray(xs, dtype=float), self.n_lags, self.dt, self._mid, self.speeds,
+            np.asarray(self.offsets, dtype=float), self.spacing / self.rows_per_bay,
+            self.rows_per_bay, self._index, t_row, t_coef,
+        )  # fmt: skip
         return t_row, t_coef, self._d64
+
+
+@_jit
+def _snapped(t: float) -> float:
+    """Snap an interpolation weight to 0 or 1 within ``_SNAP`` (exact grid points)."""
+    if t < _SNAP:
+        return 0.0
+    if t > 1.0 - _SNAP:
+        return 1.0
+    return t
+
+
+@_jit
+def _speed_terms(
+    xs: Real, n_lags: int, dt: float, mid: npt.NDArray[np.int64], speeds: Real, offsets: Real,
+    h: float, n_p: int, index: npt.NDArray[np.int64], t_row: npt.NDArray[np.int64], t_coef: Real,
+) -> None:  # fmt: skip
+    """Fill the terms of :meth:`SpeedRows.terms`, the four rows per step, pair and block.
+
+    The rows ``(speed s, row r0), (s, r0 + 1), (s + 1, r0), (s + 1, r0 + 1)`` around the block's
+    effective speed ``D_m / (m dt)`` (its middle lag m) and the receiver's position
+    ``x_n - a_i`` on the grid of spacing ``h``, with bilinear weights (a zero weight:
+    no term).
+    """
+    n_v = speeds.size
+    n_u = offsets.size
+    for k in range(t_row.shape[0]):
+        lead = xs[n_lags + k]
+        for b in range(mid.size):
+            m = mid[b]
+            v = (lead - xs[n_lags + k - m]) / (m * dt)
+            s = np.searchsorted(speeds, v, side="right") - 1
+            s = min(max(s, 0), max(0, n_v - 2))
+            tv = 0.0
+            if n_v > 1:
+                tv = min(max((v - speeds[s]) / (speeds[s + 1] - speeds[s]), 0.0), 1.0)
+            tv = _snapped(tv)
+            s1 = min(s + 1, n_v - 1)
+            for i in range(n_u):
+                g = (lead - offsets[i]) / h
+                r0f = math.floor(g)
+                tx = _snapped(g - r0f)
+                r0 = int(r0f) % n_p
+                r1 = (r0 + 1) % n_p
+                for j in range(n_u):
+                    q = index[i, j]
+                    base = q * n_v
+                    for ell in range(4):
+                        sv = s if ell < 2 else s1
+                        wv = 1.0 - tv if ell < 2 else tv
+                        rr = r0 if ell % 2 == 0 else r1
+                        wx = 1.0 - tx if ell % 2 == 0 else tx
+                        c = wv * wx
+                        slot = 4 * b + ell
+                        t_coef[k, i, j, slot] = c
+                        row = (base + sv) * n_p + rr
+                        t_row[k, i, j, slot] = row if (q >= 0 and c != 0.0) else -1
+                        if q < 0:
+                            t_coef[k, i, j, slot] = 0.0
 
 
 class ExactRows:
