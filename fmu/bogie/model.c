@@ -14,7 +14,8 @@
  * Each doStep(h) integrates exactly with the inputs held: the augmented system
  * [[A, B], [0, 0]] h is exponentiated by a [6/6] Pade approximant with scaling and
  * squaring (any h; the matrices are cached for the last h), as fmu/vehicle/model.c.
- * The model behind the common FMI glue (fmu/src, model.h).
+ * The model behind the common FMI glue (fmu/src, model.h), with what the vehicle FMUs
+ * share in fmu/src/vehicle_fmu.h.
  */
 #include <math.h>
 #include <stdio.h>
@@ -23,7 +24,6 @@
 
 #include "config.h"
 #include "model.h"
-#include "expm.h"
 
 /* Value references (the modelDescription template uses the same numbers). */
 enum {
@@ -54,9 +54,8 @@ enum {
     VR_INITIAL_DISPLACEMENT_0 = 28,
     VR_INITIAL_DISPLACEMENT_1 = 29,
     VR_INITIAL_VELOCITY_0 = 30,
-    VR_INITIAL_VELOCITY_1 = 31,
-    VR_COUPLING = 40,              /* enumeration parameter */
-    VR_WHEEL_INSIDE = 51           /* the same as a Boolean (coupling == 1) */
+    VR_INITIAL_VELOCITY_1 = 31
+    /* VR_COUPLING = 40, VR_WHEEL_INSIDE = 51: vehicle_fmu.h */
 };
 
 #define BG_NP 12 /* real parameters */
@@ -75,10 +74,8 @@ typedef struct {
     double F[8][8], G[8][5];
 } BGState;
 
-struct Model {
-    const LogSink *sink;
-    BGState s;
-};
+#define VEHICLE_STATE BGState /* struct Model's state, in vehicle_fmu.h */
+#include "vehicle_fmu.h"
 
 enum { P_MF, P_J, P_L, P_MU, P_K, P_C, P_Q, P_G, P_Z0, P_Z1, P_V0, P_V1 };
 
@@ -111,28 +108,6 @@ void model_reset(Model *m) {
     m->s.p_in[0] = m->s.p_in[1] = m->s.p[P_MU] * m->s.p[P_G] + preload(m);
     memset(m->s.w_in, 0, sizeof m->s.w_in);
     m->s.h_cached = 0.0;
-}
-
-Model *model_new(const char *resource_dir, const LogSink *sink) {
-    (void)resource_dir; /* no resources */
-    Model *m = calloc(1, sizeof *m);
-    if (!m) return NULL;
-    m->sink = sink;
-    model_reset(m);
-    return m;
-}
-
-void model_free(Model *m) { free(m); }
-
-Mode model_mode(const Model *m) { return m->s.mode; }
-
-double model_time(const Model *m) { return m->s.time; }
-
-void model_set_mode(Model *m, Mode mode) { m->s.mode = mode; }
-
-Status model_setup(Model *m, double start_time) {
-    m->s.start_time = m->s.time = start_time;
-    return STATUS_OK;
 }
 
 static const char *const PARAMETER_NAMES[BG_NP] = {
@@ -170,7 +145,7 @@ Status model_exit_initialization(Model *m) {
 
 /* The hold matrices F, G over h: expm([[A, B], [0, 0]] h) (bogie.py system()). */
 static void hold_matrices(Model *m, double h) {
-    double a[BG_MAX * BG_MAX] = {0.0}, e[BG_MAX * BG_MAX];
+    double a[BG_MAX * BG_MAX] = {0.0};
     double k = m->s.p[P_K], c = m->s.p[P_C], mu = m->s.p[P_MU], g = m->s.p[P_G];
     double inertia[2] = {m->s.p[P_MF], m->s.p[P_J]};
     double lever[2] = {0.5 * m->s.p[P_L], -0.5 * m->s.p[P_L]};
@@ -207,44 +182,18 @@ static void hold_matrices(Model *m, double h) {
         }
     }
 #undef A
-    for (int i = 0; i < n * n; i++) a[i] *= h;
-    expm(n, a, e);
-    for (int i = 0; i < ns; i++) {
-        for (int j = 0; j < ns; j++) m->s.F[i][j] = e[i * n + j];
-        for (int j = 0; j < ni; j++) m->s.G[i][j] = e[i * n + ns + j];
-    }
+    hold_matrices_of(ns, ni, a, h, &m->s.F[0][0], 8, &m->s.G[0][0], 5);
     m->s.h_cached = h;
 }
 
 Status model_do_step(Model *m, double current_time, double h) {
-    if (!isfinite(current_time) || fabs(current_time - m->s.time) > 1e-9 * (fabs(h) + 1e-300) + 1e-12) {
-        LOG_ERROR(m->sink, "doStep: currentCommunicationPoint %.17g s is not the FMU's time %.17g s",
-                  current_time, m->s.time);
-        return STATUS_ERROR;
-    }
-    if (!(h > 0.0) || !isfinite(h)) {
-        LOG_ERROR(m->sink, "doStep: communicationStepSize %.17g s must be finite and > 0", h);
-        return STATUS_ERROR;
-    }
     int ns = n_states(m), ni = n_inputs(m);
     double u[5];
     held_inputs(m, u);
-    for (int j = 1; j < ni; j++)
-        if (!isfinite(u[j])) {
-            LOG_ERROR(m->sink, "doStep: an input is not finite; nothing was advanced");
-            return STATUS_ERROR;
-        }
+    Status st = check_step(m, current_time, h, u, ni);
+    if (st != STATUS_OK) return st;
     if (h != m->s.h_cached) hold_matrices(m, h);
-    double x[8];
-    for (int i = 0; i < ns; i++) {
-        double s = 0.0;
-        for (int j = 0; j < ns; j++) s += m->s.F[i][j] * m->s.x[j];
-        double t = 0.0;
-        for (int j = 0; j < ni; j++) t += m->s.G[i][j] * u[j];
-        x[i] = s + t;
-    }
-    memcpy(m->s.x, x, sizeof(double) * (size_t)ns);
-    m->s.time = current_time + h;
+    hold_advance(m, ns, ni, &m->s.F[0][0], 8, &m->s.G[0][0], 5, m->s.x, u, current_time, h);
     return STATUS_OK;
 }
 
@@ -265,7 +214,7 @@ static double wheel_load(const Model *m, int w) {
 }
 
 Status model_get_float64(Model *m, uint32_t vr, double *value) {
-    if (m->s.mode == MODE_INSTANTIATED || m->s.mode == MODE_INITIALIZATION)
+    if (vehicle_in_setup(m))
         static_state(m); /* the outputs are valid before stepping: the equilibrium at rest */
     double z, v;
     switch (vr) {
@@ -297,19 +246,10 @@ Status model_get_float64(Model *m, uint32_t vr, double *value) {
     }
 }
 
-/* The min/max of the modelDescription: an input outside is used, with a warning. */
-static Status input_range(Model *m, const char *name, double value, double lo, double hi) {
-    if (value >= lo && value <= hi) return STATUS_OK;
-    if (isfinite(value))
-        LOG_WARNING(m->sink, "input %s = %g is outside its range [%g, %g]", name, value, lo, hi);
-    return isfinite(value) ? STATUS_WARNING : STATUS_OK; /* not finite: doStep refuses it */
-}
-
 Status model_set_float64(Model *m, uint32_t vr, double value) {
     static const char *const inputs[] = {"wheel_0.contact_force", "wheel_1.contact_force",
         "wheel_0.wheel_displacement_in", "wheel_0.wheel_velocity_in", "wheel_1.wheel_displacement_in",
         "wheel_1.wheel_velocity_in"};
-    int param = m->s.mode == MODE_INSTANTIATED || m->s.mode == MODE_INITIALIZATION;
     if (vr <= VR_CONTACT_FORCE_1) {
         m->s.p_in[vr] = value;
         return input_range(m, inputs[vr], value, 0.0, BG_MAX_CONTACT_FORCE);
@@ -323,40 +263,9 @@ Status model_set_float64(Model *m, uint32_t vr, double value) {
         LOG_ERROR(m->sink, "setReal: no such variable or not settable (value reference %u)", vr);
         return STATUS_ERROR;
     }
-    if (!param) {
-        LOG_ERROR(m->sink, "setReal: %s is a fixed parameter: set it before "
-                  "exitInitializationMode", PARAMETER_NAMES[vr - VR_FRAME_MASS]);
-        return STATUS_ERROR;
-    }
-    m->s.p[vr - VR_FRAME_MASS] = value;
-    return STATUS_OK;
-}
-
-Status model_get_integer(Model *m, uint32_t vr, int64_t *value) {
-    if (vr != VR_COUPLING) {
-        LOG_ERROR(m->sink, "getInteger: no such variable (value reference %u)", vr);
-        return STATUS_ERROR;
-    }
-    *value = m->s.coupling;
-    return STATUS_OK;
-}
-
-Status model_set_integer(Model *m, uint32_t vr, int64_t value) {
-    if (vr != VR_COUPLING) {
-        LOG_ERROR(m->sink, "setInteger: no such variable (value reference %u)", vr);
-        return STATUS_ERROR;
-    }
-    if (m->s.mode != MODE_INSTANTIATED && m->s.mode != MODE_INITIALIZATION) {
-        LOG_ERROR(m->sink, "coupling is a fixed parameter: set it before exitInitializationMode");
-        return STATUS_ERROR;
-    }
-    if (value != 0 && value != 1) {
-        LOG_ERROR(m->sink, "coupling must be 0 (displacement) or 1 (wheel inside), got %lld",
-                  (long long)value);
-        return STATUS_ERROR;
-    }
-    m->s.coupling = (int)value;
-    return STATUS_OK;
+    Status st = fixed_parameter(m, PARAMETER_NAMES[vr - VR_FRAME_MASS]);
+    if (st == STATUS_OK) m->s.p[vr - VR_FRAME_MASS] = value;
+    return st;
 }
 
 VariableType model_variable_type(uint32_t vr) {
@@ -365,55 +274,4 @@ VariableType model_variable_type(uint32_t vr) {
     if (vr == VR_COUPLING) return TYPE_ENUMERATION;
     if (vr == VR_WHEEL_INSIDE) return TYPE_BOOLEAN;
     return TYPE_NONE;
-}
-
-Status model_set_input_derivative(Model *m, uint32_t vr, int order, double value) {
-    (void)vr, (void)order, (void)value;
-    LOG_ERROR(m->sink, "setRealInputDerivatives: the inputs are held over a step "
-              "(canInterpolateInputs = false)");
-    return STATUS_ERROR;
-}
-
-static Status no_variable(Model *m, const char *what, uint32_t vr) {
-    LOG_ERROR(m->sink, "%s: no such variable (value reference %u)", what, vr);
-    return STATUS_ERROR;
-}
-
-Status model_get_boolean(Model *m, uint32_t vr, int *value) {
-    if (vr != VR_WHEEL_INSIDE) return no_variable(m, "getBoolean", vr);
-    *value = m->s.coupling == 1;
-    return STATUS_OK;
-}
-
-Status model_set_boolean(Model *m, uint32_t vr, int value) {
-    if (vr != VR_WHEEL_INSIDE) return no_variable(m, "setBoolean", vr);
-    return model_set_integer(m, VR_COUPLING, value != 0);
-}
-
-Status model_get_string(Model *m, uint32_t vr, const char **value) {
-    (void)value;
-    return no_variable(m, "getString", vr);
-}
-
-Status model_set_string(Model *m, uint32_t vr, const char *value) {
-    (void)value;
-    return no_variable(m, "setString", vr);
-}
-
-/* The FMU state: the BGState bytes (cosimulation.c adds a version, the FMU's token and
- * a checksum when serializing). */
-size_t model_state_size(const Model *m) {
-    (void)m;
-    return sizeof(BGState);
-}
-
-void model_state_save(const Model *m, unsigned char *bytes) { memcpy(bytes, &m->s, sizeof m->s); }
-
-Status model_state_restore(Model *m, const unsigned char *bytes, size_t size) {
-    if (size != sizeof m->s) {
-        LOG_ERROR(m->sink, "setFMUstate: not a state of this FMU (%zu bytes)", size);
-        return STATUS_ERROR;
-    }
-    memcpy(&m->s, bytes, sizeof m->s);
-    return STATUS_OK;
 }

@@ -10,7 +10,8 @@
  * Each doStep(h) integrates exactly with the inputs held (zero-order hold): the
  * augmented system [[A, B], [0, 0]] h is exponentiated by a [6/6] Pade approximant with
  * scaling and squaring (any h; the matrices are cached for the last h).
- * The model behind the common FMI glue (fmu/src, model.h).
+ * The model behind the common FMI glue (fmu/src, model.h), with what the vehicle FMUs
+ * share in fmu/src/vehicle_fmu.h.
  */
 #include <math.h>
 #include <stdio.h>
@@ -19,7 +20,6 @@
 
 #include "config.h"
 #include "model.h"
-#include "expm.h"
 
 /* Value references (the modelDescription template uses the same numbers). */
 enum {
@@ -36,9 +36,8 @@ enum {
     VR_STIFFNESS = 22,
     VR_DAMPING = 23,
     VR_GRAVITY = 24,
-    VR_INITIAL_DISPLACEMENT = 25,
-    VR_COUPLING = 40,            /* enumeration parameter */
-    VR_WHEEL_INSIDE = 51         /* the same as a Boolean (coupling == 1) */
+    VR_INITIAL_DISPLACEMENT = 25
+    /* VR_COUPLING = 40, VR_WHEEL_INSIDE = 51: vehicle_fmu.h */
 };
 
 #define QV_MAX 6 /* augmented system size: 4 states + 2 inputs (coupling 0) */
@@ -55,12 +54,14 @@ typedef struct {
     double F[4][4], G[4][3];
 } QVState;
 
-struct Model {
-    const LogSink *sink;
-    QVState s;
-};
+#define VEHICLE_STATE QVState /* struct Model's state, in vehicle_fmu.h */
+#include "vehicle_fmu.h"
 
 /* ------------------------------------------------------------------ the model */
+
+/* The real parameters, in value-reference order from VR_SPRUNG_MASS. */
+static const char *const PARAMETER_NAMES[] = {"sprung_mass", "unsprung_mass", "stiffness",
+                                              "damping", "gravity", "initial_displacement"};
 
 void model_reset(Model *m) {
     m->s.mode = MODE_INSTANTIATED;
@@ -78,35 +79,12 @@ void model_reset(Model *m) {
     m->s.h_cached = 0.0;
 }
 
-Model *model_new(const char *resource_dir, const LogSink *sink) {
-    (void)resource_dir; /* no resources */
-    Model *m = calloc(1, sizeof *m);
-    if (!m) return NULL;
-    m->sink = sink;
-    model_reset(m);
-    return m;
-}
-
-void model_free(Model *m) { free(m); }
-
-Mode model_mode(const Model *m) { return m->s.mode; }
-
-double model_time(const Model *m) { return m->s.time; }
-
-void model_set_mode(Model *m, Mode mode) { m->s.mode = mode; }
-
-Status model_setup(Model *m, double start_time) {
-    m->s.start_time = m->s.time = start_time;
-    return STATUS_OK;
-}
-
 Status model_exit_initialization(Model *m) {
     const double v[] = {m->s.ms, m->s.mu, m->s.k, m->s.c, m->s.g, m->s.z0};
-    const char *names[] = {"sprung_mass", "unsprung_mass", "stiffness", "damping", "gravity",
-                           "initial_displacement"};
     for (int i = 0; i < 6; i++)
         if (!isfinite(v[i]) || (i < 2 ? v[i] <= 0.0 : (i < 5 && v[i] < 0.0))) {
-            LOG_ERROR(m->sink, "%s = %g must be finite and %s", names[i], v[i], i < 2 ? "> 0" : ">= 0");
+            LOG_ERROR(m->sink, "%s = %g must be finite and %s", PARAMETER_NAMES[i], v[i],
+                      i < 2 ? "> 0" : ">= 0");
             return STATUS_ERROR;
         }
     /* static equilibrium at rest with the wheel at z0: z_s = z_u = z0 */
@@ -121,7 +99,7 @@ Status model_exit_initialization(Model *m) {
 
 /* The hold matrices F, G over h: expm([[A, B], [0, 0]] h) (vehicle.py _system). */
 static void hold_matrices(Model *m, double h) {
-    double a[QV_MAX * QV_MAX] = {0.0}, e[QV_MAX * QV_MAX];
+    double a[QV_MAX * QV_MAX] = {0.0};
     double ms = m->s.ms, mu = m->s.mu, k = m->s.k, c = m->s.c, g = m->s.g;
     int ns = m->s.coupling == 0 ? 4 : 2, ni = m->s.coupling == 0 ? 2 : 3, n = ns + ni;
 #define A(i, j) a[(i) * n + (j)]
@@ -137,58 +115,31 @@ static void hold_matrices(Model *m, double h) {
         A(1, 3) = k / ms, A(1, 4) = c / ms; /* u = (1, z_u, v_u) */
     }
 #undef A
-    for (int i = 0; i < n * n; i++) a[i] *= h;
-    expm(n, a, e);
-    for (int i = 0; i < ns; i++) {
-        for (int j = 0; j < ns; j++) m->s.F[i][j] = e[i * n + j];
-        for (int j = 0; j < ni; j++) m->s.G[i][j] = e[i * n + ns + j];
-    }
+    hold_matrices_of(ns, ni, a, h, &m->s.F[0][0], 4, &m->s.G[0][0], 3);
     m->s.h_cached = h;
 }
 
 Status model_do_step(Model *m, double current_time, double h) {
-    if (!isfinite(current_time) || fabs(current_time - m->s.time) > 1e-9 * (fabs(h) + 1e-300) + 1e-12) {
-        LOG_ERROR(m->sink, "doStep: currentCommunicationPoint %.17g s is not the FMU's time %.17g s",
-                  current_time, m->s.time);
-        return STATUS_ERROR;
-    }
-    if (!(h > 0.0) || !isfinite(h)) {
-        LOG_ERROR(m->sink, "doStep: communicationStepSize %.17g s must be finite and > 0", h);
-        return STATUS_ERROR;
-    }
-    int ns = m->s.coupling == 0 ? 4 : 2;
+    int ns = m->s.coupling == 0 ? 4 : 2, ni = m->s.coupling == 0 ? 2 : 3;
     double u[3];
     if (m->s.coupling == 0)
         u[0] = 1.0, u[1] = m->s.p_in, u[2] = 0.0;
     else
         u[0] = 1.0, u[1] = m->s.zu_in, u[2] = m->s.vu_in;
-    if (!isfinite(u[1]) || !isfinite(u[2])) {
-        LOG_ERROR(m->sink, "doStep: an input is not finite; nothing was advanced");
-        return STATUS_ERROR;
-    }
+    Status st = check_step(m, current_time, h, u, ni);
+    if (st != STATUS_OK) return st;
     if (h != m->s.h_cached) hold_matrices(m, h);
-    int ni = m->s.coupling == 0 ? 2 : 3;
-    double x[4];
-    for (int i = 0; i < ns; i++) {
-        double s = 0.0;
-        for (int j = 0; j < ns; j++) s += m->s.F[i][j] * m->s.x[j];
-        double t = 0.0;
-        for (int j = 0; j < ni; j++) t += m->s.G[i][j] * u[j];
-        x[i] = s + t;
-    }
-    memcpy(m->s.x, x, sizeof(double) * (size_t)ns);
-    m->s.time = current_time + h;
+    hold_advance(m, ns, ni, &m->s.F[0][0], 4, &m->s.G[0][0], 3, m->s.x, u, current_time, h);
     return STATUS_OK;
 }
 
-static double wheel_load(const Model *m) {
-    double zu = m->s.coupling == 0 ? m->s.x[2] : m->s.zu_in;
-    double vu = m->s.coupling == 0 ? m->s.x[3] : m->s.vu_in;
-    return m->s.mu * m->s.g + (m->s.ms * m->s.g + m->s.k * (m->s.x[0] - zu) + m->s.c * (m->s.x[1] - vu));
+/* M_u g + F_s, F_s = M_s g + k (z_s - z_u) + c (v_s - v_u). */
+static double wheel_load(const Model *m, double zs, double vs, double zu, double vu) {
+    return m->s.mu * m->s.g + (m->s.ms * m->s.g + m->s.k * (zs - zu) + m->s.c * (vs - vu));
 }
 
 Status model_get_float64(Model *m, uint32_t vr, double *value) {
-    int init = m->s.mode == MODE_INSTANTIATED || m->s.mode == MODE_INITIALIZATION;
+    int init = vehicle_in_setup(m);
     double zs = init ? m->s.z0 : m->s.x[0], vs = init ? 0.0 : m->s.x[1];
     switch (vr) {
     case VR_CONTACT_FORCE: *value = m->s.p_in; return STATUS_OK;
@@ -201,12 +152,10 @@ Status model_get_float64(Model *m, uint32_t vr, double *value) {
         *value = m->s.coupling == 1 ? m->s.vu_in : (init ? 0.0 : m->s.x[3]);
         return STATUS_OK;
     case VR_WHEEL_LOAD:
-        if (init) {
-            double zu = m->s.coupling == 0 ? m->s.z0 : m->s.zu_in, vu = m->s.coupling == 0 ? 0.0 : m->s.vu_in;
-            *value = m->s.mu * m->s.g + (m->s.ms * m->s.g + m->s.k * (zs - zu) + m->s.c * (vs - vu));
-        } else {
-            *value = wheel_load(m);
-        }
+        if (m->s.coupling == 1)
+            *value = wheel_load(m, zs, vs, m->s.zu_in, m->s.vu_in);
+        else
+            *value = wheel_load(m, zs, vs, init ? m->s.z0 : m->s.x[2], init ? 0.0 : m->s.x[3]);
         return STATUS_OK;
     case VR_SPRUNG_DISPLACEMENT: *value = zs; return STATUS_OK;
     case VR_SPRUNG_VELOCITY: *value = vs; return STATUS_OK;
@@ -220,16 +169,7 @@ Status model_get_float64(Model *m, uint32_t vr, double *value) {
     }
 }
 
-/* The min/max of the modelDescription: an input outside is used, with a warning. */
-static Status input_range(Model *m, const char *name, double value, double lo, double hi) {
-    if (value >= lo && value <= hi) return STATUS_OK;
-    if (isfinite(value))
-        LOG_WARNING(m->sink, "input %s = %g is outside its range [%g, %g]", name, value, lo, hi);
-    return isfinite(value) ? STATUS_WARNING : STATUS_OK; /* not finite: doStep refuses it */
-}
-
 Status model_set_float64(Model *m, uint32_t vr, double value) {
-    int param = m->s.mode == MODE_INSTANTIATED || m->s.mode == MODE_INITIALIZATION;
     double *p = NULL;
     switch (vr) {
     case VR_CONTACT_FORCE:
@@ -252,40 +192,9 @@ Status model_set_float64(Model *m, uint32_t vr, double value) {
     default: LOG_ERROR(m->sink, "setReal: no such variable or not settable (value reference %u)", vr);
         return STATUS_ERROR;
     }
-    if (!param) {
-        LOG_ERROR(m->sink, "setReal: value reference %u is a fixed parameter: set it before "
-                  "exitInitializationMode", vr);
-        return STATUS_ERROR;
-    }
-    *p = value;
-    return STATUS_OK;
-}
-
-Status model_get_integer(Model *m, uint32_t vr, int64_t *value) {
-    if (vr != VR_COUPLING) {
-        LOG_ERROR(m->sink, "getInteger: no such variable (value reference %u)", vr);
-        return STATUS_ERROR;
-    }
-    *value = m->s.coupling;
-    return STATUS_OK;
-}
-
-Status model_set_integer(Model *m, uint32_t vr, int64_t value) {
-    if (vr != VR_COUPLING) {
-        LOG_ERROR(m->sink, "setInteger: no such variable (value reference %u)", vr);
-        return STATUS_ERROR;
-    }
-    if (m->s.mode != MODE_INSTANTIATED && m->s.mode != MODE_INITIALIZATION) {
-        LOG_ERROR(m->sink, "coupling is a fixed parameter: set it before exitInitializationMode");
-        return STATUS_ERROR;
-    }
-    if (value != 0 && value != 1) {
-        LOG_ERROR(m->sink, "coupling must be 0 (displacement) or 1 (wheel inside), got %lld",
-                  (long long)value);
-        return STATUS_ERROR;
-    }
-    m->s.coupling = (int)value;
-    return STATUS_OK;
+    Status st = fixed_parameter(m, PARAMETER_NAMES[vr - VR_SPRUNG_MASS]);
+    if (st == STATUS_OK) *p = value;
+    return st;
 }
 
 VariableType model_variable_type(uint32_t vr) {
@@ -300,55 +209,4 @@ VariableType model_variable_type(uint32_t vr) {
     case VR_WHEEL_INSIDE: return TYPE_BOOLEAN;
     default: return TYPE_NONE;
     }
-}
-
-Status model_set_input_derivative(Model *m, uint32_t vr, int order, double value) {
-    (void)vr, (void)order, (void)value;
-    LOG_ERROR(m->sink, "setRealInputDerivatives: the inputs are held over a step "
-              "(canInterpolateInputs = false)");
-    return STATUS_ERROR;
-}
-
-static Status no_variable(Model *m, const char *what, uint32_t vr) {
-    LOG_ERROR(m->sink, "%s: no such variable (value reference %u)", what, vr);
-    return STATUS_ERROR;
-}
-
-Status model_get_boolean(Model *m, uint32_t vr, int *value) {
-    if (vr != VR_WHEEL_INSIDE) return no_variable(m, "getBoolean", vr);
-    *value = m->s.coupling == 1;
-    return STATUS_OK;
-}
-
-Status model_set_boolean(Model *m, uint32_t vr, int value) {
-    if (vr != VR_WHEEL_INSIDE) return no_variable(m, "setBoolean", vr);
-    return model_set_integer(m, VR_COUPLING, value != 0);
-}
-
-Status model_get_string(Model *m, uint32_t vr, const char **value) {
-    (void)value;
-    return no_variable(m, "getString", vr);
-}
-
-Status model_set_string(Model *m, uint32_t vr, const char *value) {
-    (void)value;
-    return no_variable(m, "setString", vr);
-}
-
-/* The FMU state: the QVState bytes (cosimulation.c adds a version, the FMU's token and
- * a checksum when serializing). */
-size_t model_state_size(const Model *m) {
-    (void)m;
-    return sizeof(QVState);
-}
-
-void model_state_save(const Model *m, unsigned char *bytes) { memcpy(bytes, &m->s, sizeof m->s); }
-
-Status model_state_restore(Model *m, const unsigned char *bytes, size_t size) {
-    if (size != sizeof m->s) {
-        LOG_ERROR(m->sink, "setFMUstate: not a state of this FMU (%zu bytes)", size);
-        return STATUS_ERROR;
-    }
-    memcpy(&m->s, bytes, sizeof m->s);
-    return STATUS_OK;
 }

@@ -84,7 +84,7 @@ VEHICLE_COUPLINGS = {"displacement": 0, "wheel": 1}
 # Per FMU: the model's folder fmu/<model>/ holds model.c, config.h.in and the templates.
 _MODELS = {MODEL_IDENTIFIER: "track", VEHICLE_MODEL_IDENTIFIER: "vehicle",
            "BogieVehicle": "bogie"}  # fmi/bogie.py builds the bogie (h-bogie)
-_GLUE_HEADERS = ("model.h", "cosimulation.h", "expm.h")
+_GLUE_HEADERS = ("model.h", "cosimulation.h", "expm.h", "vehicle_fmu.h")
 
 
 def _c_sources(fmi_version: int) -> tuple[str, ...]:
