@@ -11,18 +11,15 @@ allowed 1e-9 of each output's scale.
 
 from __future__ import annotations
 
-import os
-import shutil
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 fmpy = pytest.importorskip("fmpy")
+from _fmu_helpers import FMUSlave, libcosim_run, skip_without_compiler, strict_build  # noqa: E402
 from fmpy import extract, read_model_description  # noqa: E402
 from fmpy.fmi1 import FMICallException  # noqa: E402
-from fmpy.fmi2 import FMU2Slave  # noqa: E402
-from fmpy.fmi3 import FMU3Slave  # noqa: E402
 from fmpy.validation import validate_fmu  # noqa: E402
 
 from wheelrail_ros.fmi import build as fmu_build  # noqa: E402
@@ -38,8 +35,7 @@ WHEEL, CONTACT = Wheel(550.0, 100e3), Contact(11.86e10, None)
 RTOL = 1e-9
 TRACK = parameters.preset("uic60").track
 
-if shutil.which("cc") is None and shutil.which("gcc") is None:  # pragma: no cover
-    pytest.skip("no C compiler", allow_module_level=True)
+skip_without_compiler()
 
 
 @pytest.fixture(scope="module")
@@ -58,17 +54,9 @@ def workdir(tmp_path_factory):
 
 
 def _build(provider, path, **kwargs):
-    old = os.environ.get("WHEELRAIL_FMU_CFLAGS")
-    os.environ["WHEELRAIL_FMU_CFLAGS"] = "-Werror"  # strict C: no warning at all
-    try:
-        n = len(provider.offsets)
-        return fmu_build.build_fmu(provider, path, wheel=[WHEEL] * n, contact=[CONTACT] * n,
-                                   initial_speed=30.0, **kwargs)  # fmt: skip
-    finally:
-        if old is None:
-            del os.environ["WHEELRAIL_FMU_CFLAGS"]
-        else:
-            os.environ["WHEELRAIL_FMU_CFLAGS"] = old
+    n = len(provider.offsets)
+    return strict_build(fmu_build.build_fmu, provider, path, wheel=[WHEEL] * n,
+                        contact=[CONTACT] * n, initial_speed=30.0, **kwargs)  # fmt: skip
 
 
 @pytest.fixture(scope="module", params=[2, 3], ids=["fmi2", "fmi3"])
@@ -78,44 +66,8 @@ def fmu(request, rows, workdir):
     return version, path, Path(extract(path, unzipdir=workdir / f"speed{version}"))
 
 
-class Track:
-    """The FMU through fmpy's FMU2Slave / FMU3Slave, variables by name."""
-
-    def __init__(self, version, unzipdir, preloaded=True, speed=30.0):
-        md = read_model_description(str(unzipdir))
-        self.vr = {v.name: v.valueReference for v in md.modelVariables}
-        self.version = version
-        common = dict(unzipDirectory=str(unzipdir), instanceName="speed",
-                      modelIdentifier=md.coSimulation.modelIdentifier)  # fmt: skip
-        cls = FMU2Slave if version == 2 else FMU3Slave
-        self.fmu = cls(guid=md.guid, **common)
-        self.fmu.instantiate()
-        if version == 2:
-            self.fmu.setupExperiment(startTime=0.0)
-            self.fmu.enterInitializationMode()
-        else:
-            self.fmu.enterInitializationMode(startTime=0.0)
-        self.fmu.setBoolean([self.vr["preloaded"]], [preloaded])
-        self.set(speed=speed)
-        self.fmu.exitInitializationMode()
-        self.time = 0.0
-
-    def set(self, **values):
-        for name, value in values.items():
-            setter = self.fmu.setReal if self.version == 2 else self.fmu.setFloat64
-            setter([self.vr[name]], [value])
-
-    def get(self, *names):
-        getter = self.fmu.getReal if self.version == 2 else self.fmu.getFloat64
-        return getter([self.vr[n] for n in names])
-
-    def rejections(self):
-        getter = self.fmu.getInteger if self.version == 2 else self.fmu.getInt32
-        return getter([self.vr["speed_rejections"]])[0]
-
-    def step(self, h):
-        self.fmu.doStep(self.time, h)
-        self.time += h
+def track(version, unzipdir, preloaded=True, speed=30.0):
+    return FMUSlave(version, unzipdir, "speed", preloaded=preloaded, speed=speed)
 
 
 def braking(n_comm, sub):
@@ -126,7 +78,7 @@ def braking(n_comm, sub):
 
 def run_both(version, unzipdir, provider, *, preloaded, sub, n_comm=120, names=("",)):
     v, zr = braking(n_comm, sub)
-    drv = Track(version, unzipdir, preloaded=preloaded)
+    drv = track(version, unzipdir, preloaded=preloaded)
     py = VehicleStepper(provider, [WHEEL] * len(names), [CONTACT] * len(names),
                         initial="preloaded" if preloaded else "rest", speed=30.0)  # fmt: skip
     got, expected, pos, pos_py = [], [], [], []
@@ -142,7 +94,7 @@ def run_both(version, unzipdir, provider, *, preloaded, sub, n_comm=120, names=(
     err = np.max(np.abs(got - expected)) / np.max(np.abs(expected))
     assert err <= RTOL, f"force: relative difference {err:.3g}"
     np.testing.assert_allclose(pos, pos_py, rtol=1e-15, atol=0)
-    assert drv.rejections() == 0
+    assert drv.integer("speed_rejections") == 0
     return expected
 
 
@@ -162,7 +114,7 @@ def test_speed_slope_within_a_step(rows, workdir):
     """FMI 2: fmi2SetRealInputDerivatives on the speed: linear over the step's sub-steps."""
     path = _build(rows, workdir / "slope.fmu")
     unzipdir = Path(extract(path, unzipdir=workdir / "slope"))
-    drv = Track(2, unzipdir)
+    drv = track(2, unzipdir)
     py = VehicleStepper(rows, WHEEL, CONTACT, initial="preloaded", speed=30.0)
     sub, a = 5, -40.0  # m/s^2
     got, expected = [], []
@@ -180,12 +132,12 @@ def test_speed_slope_within_a_step(rows, workdir):
 
 def test_speed_outside_the_range_is_refused_and_counted(fmu, rows):
     version, _, unzipdir = fmu
-    drv = Track(version, unzipdir)
+    drv = track(version, unzipdir)
     drv.set(speed=26.0)
     drv.step(2 * DT)
     drv.set(speed=35.0)  # a warning, not taken
     drv.set(speed=float("nan"))
-    assert drv.rejections() == 2 and drv.get("speed")[0] == 26.0
+    assert drv.integer("speed_rejections") == 2 and drv.get("speed")[0] == 26.0
     drv.step(2 * DT)  # runs on at the kept speed
     py = VehicleStepper(rows, WHEEL, CONTACT, initial="preloaded", speed=30.0)
     py.advance(2, speed=np.full(2, 26.0))
@@ -235,26 +187,9 @@ def test_cli_refusals(tmp_path, capsys):
 
 def test_libcosim_runs_the_speed_fmu(rows, workdir):
     """OSP libcosim: the speed set as an initial value (26 m/s, not a grid speed), held."""
-    pytest.importorskip("libcosimpy")
-    from libcosimpy.CosimExecution import CosimExecution
-    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
-    from libcosimpy.CosimObserver import CosimObserver
-    from libcosimpy.CosimSlave import CosimLocalSlave
-
     path = _build(rows, workdir / "cosim.fmu")
-    log_output_level(CosimLogLevel.WARNING)
-    ex = CosimExecution.from_step_size(step_size=int(round(2 * DT * 1e9)))
-    slave = ex.add_local_slave(CosimLocalSlave(fmu_path=str(path), instance_name="track"))
-    refs = {v.name.decode(): v.reference for v in ex.slave_variables(slave)}
-    assert ex.real_initial_value(slave, refs["speed"], 27.0)
-    observer = CosimObserver.create_last_value()
-    ex.add_observer(observer)
-    force, position = [], []
-    for _ in range(80):
-        assert ex.step()
-        f, x = observer.last_real_values(slave, [refs["contact_force"], refs["position"]])
-        force.append(f)
-        position.append(x)
+    out = libcosim_run(path, 2 * DT, 80, ["contact_force", "position"], {"speed": 27.0})
+    force, position = out[:, 0], out[:, 1]
     py = VehicleStepper(rows, WHEEL, CONTACT, initial="preloaded", speed=27.0)
     res = py.advance(160, speed=np.full(160, 27.0))
     expected = res["force"][1::2, 0]

@@ -11,16 +11,14 @@ are compiled with ``-Werror`` on top of ``-std=c11 -pedantic -Wall -Wextra``.
 from __future__ import annotations
 
 import os
-import shutil
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 fmpy = pytest.importorskip("fmpy")
+from _fmu_helpers import FMUSlave, libcosim_run, skip_without_compiler, strict_build  # noqa: E402
 from fmpy import extract, read_model_description  # noqa: E402
-from fmpy.fmi2 import FMU2Slave  # noqa: E402
-from fmpy.fmi3 import FMU3Slave  # noqa: E402
 from fmpy.validation import validate_fmu  # noqa: E402
 
 from wheelrail_ros.fmi import build as fmu_build  # noqa: E402
@@ -39,8 +37,7 @@ CONTACTS = (Contact(11.86e10, None), Contact(11.0e10, None))
 RTOL = 1e-9  # of each output's scale; measured ~1e-14
 N_STEPS = 240
 
-if shutil.which("cc") is None and shutil.which("gcc") is None:  # pragma: no cover
-    pytest.skip("no C compiler", allow_module_level=True)
+skip_without_compiler()
 
 
 @pytest.fixture(scope="module")
@@ -57,15 +54,8 @@ def workdir(tmp_path_factory):
 
 def _strict_build(vehicle, path, **kwargs):
     """build_fmu with -Werror added to the strict C flags."""
-    old = os.environ.get("WHEELRAIL_FMU_CFLAGS")
-    os.environ["WHEELRAIL_FMU_CFLAGS"] = "-Werror"
-    try:
-        return fmu_build.build_fmu(vehicle, path, wheel=WHEELS, contact=CONTACTS, **kwargs)
-    finally:
-        if old is None:
-            del os.environ["WHEELRAIL_FMU_CFLAGS"]
-        else:
-            os.environ["WHEELRAIL_FMU_CFLAGS"] = old
+    return strict_build(fmu_build.build_fmu, vehicle, path, wheel=WHEELS, contact=CONTACTS,
+                        **kwargs)  # fmt: skip
 
 
 @pytest.fixture(scope="module", params=[2, 3], ids=["fmi2", "fmi3"])
@@ -75,53 +65,8 @@ def fmu(request, bogie, workdir):
     return version, path, Path(extract(path, unzipdir=workdir / f"bogie{version}"))
 
 
-class Bogie:
-    """An FMU2Slave or FMU3Slave of the bogie FMU, variables by name."""
-
-    def __init__(self, version, unzipdir, **params):
-        self.md = read_model_description(str(unzipdir))
-        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
-        self.version = version
-        common = dict(unzipDirectory=str(unzipdir), instanceName="bogie",
-                      modelIdentifier=self.md.coSimulation.modelIdentifier)  # fmt: skip
-        if version == 2:
-            self.fmu = FMU2Slave(guid=self.md.guid, **common)
-            self.fmu.instantiate()
-            self.fmu.setupExperiment(startTime=0.0)
-            self.fmu.enterInitializationMode()
-        else:
-            self.fmu = FMU3Slave(guid=self.md.guid, **common)
-            self.fmu.instantiate()
-            self.fmu.enterInitializationMode(startTime=0.0)
-        for name, value in params.items():
-            if isinstance(value, bool):
-                self.fmu.setBoolean([self.vr[name]], [value])
-            else:
-                self.set(**{name: value})
-        self.fmu.exitInitializationMode()
-        self.time = 0.0
-
-    def set(self, **values):
-        for name, value in values.items():
-            if self.version == 2:
-                self.fmu.setReal([self.vr[name]], [value])
-            else:
-                self.fmu.setFloat64([self.vr[name]], [value])
-
-    def get(self, *names):
-        vrs = [self.vr[n] for n in names]
-        return self.fmu.getReal(vrs) if self.version == 2 else self.fmu.getFloat64(vrs)
-
-    def loss(self, i):
-        return self.fmu.getBoolean([self.vr[f"wheel_{i}.contact_loss"]])[0]
-
-    def step(self, h):
-        self.fmu.doStep(self.time, h)
-        self.time += h
-
-    def close(self):
-        self.fmu.terminate()
-        self.fmu.freeInstance()
+def bogie_slave(version, unzipdir, **params):
+    return FMUSlave(version, unzipdir, "bogie", **params)
 
 
 def inputs(n, coupling):
@@ -147,7 +92,7 @@ def run_both(version, unzipdir, vehicle, *, coupling, initial, law="hertz", sub=
     zw_h = None if zw is None else np.repeat(zw[held], sub, axis=0)
     params = {"wheel_inside": coupling == "wheel", "preloaded": initial == "preloaded",
               "linear_contact": law == "linear"}  # fmt: skip
-    drv = Bogie(version, unzipdir, **params)
+    drv = bogie_slave(version, unzipdir, **params)
     outs = ("contact_force", "rail_displacement", "wheel_displacement_out", "wheel_velocity",
             "position")  # fmt: skip
     names = [f"wheel_{i}.{o}" for o in outs for i in range(2)]
@@ -162,7 +107,7 @@ def run_both(version, unzipdir, vehicle, *, coupling, initial, law="hertz", sub=
         drv.set(**values)
         drv.step(sub * DT)
         got.append(drv.get(*names))
-        loss.append([drv.loss(i) for i in range(2)])
+        loss.append([drv.boolean(f"wheel_{i}.contact_loss") for i in range(2)])
     drv.close()
     py = VehicleStepper(vehicle, list(WHEELS), list(CONTACTS), coupling=coupling,
                         initial=initial, contact_law=law, precision=precision,
@@ -238,7 +183,7 @@ def test_model_description(fmu):
 
 def test_fmu_state_round_trip(fmu):
     version, _, unzipdir = fmu
-    drv = Bogie(version, unzipdir)
+    drv = bogie_slave(version, unzipdir)
     drv.set(**{"wheel_0.irregularity": 1e-4})
     drv.step(5 * DT)
     state = drv.fmu.getFMUState() if version == 2 else drv.fmu.getFMUState()
@@ -259,28 +204,12 @@ PROFILE = Profile(tuple(np.linspace(-4.0, 2.0, 601)),
 
 
 def test_libcosim_runs_the_bogie(bogie, workdir):
-    libcosimpy = pytest.importorskip("libcosimpy")  # noqa: F841
-    from libcosimpy.CosimExecution import CosimExecution
-    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
-    from libcosimpy.CosimObserver import CosimObserver
-    from libcosimpy.CosimSlave import CosimLocalSlave
-
     csv = workdir / "corrugation.csv"
     csv.write_text("x_m,z_r_m\n" + "\n".join(f"{x!r},{z!r}" for x, z in zip(PROFILE.x, PROFILE.z,
                                                                                strict=True)))
     path = _strict_build(bogie, workdir / "bogie-profile.fmu", profile=csv)
-    log_output_level(CosimLogLevel.WARNING)
-    ex = CosimExecution.from_step_size(step_size=int(round(2 * DT * 1e9)))
-    slave = ex.add_local_slave(CosimLocalSlave(fmu_path=str(path), instance_name="track"))
-    refs = {v.name.decode(): v.reference for v in ex.slave_variables(slave)}
-    observer = CosimObserver.create_last_value()
-    ex.add_observer(observer)
     n = 100
-    force = []
-    for _ in range(n):
-        assert ex.step()
-        force.append(observer.last_real_values(
-            slave, [refs["wheel_0.contact_force"], refs["wheel_1.contact_force"]]))  # fmt: skip
+    force = libcosim_run(path, 2 * DT, n, ["wheel_0.contact_force", "wheel_1.contact_force"])
     py = VehicleStepper(bogie, list(WHEELS), list(CONTACTS), initial="preloaded")
     py.reset(roughness=PROFILE(-np.asarray(OFFSETS)))
     res = py.advance(2 * n, excitation=PROFILE)
