@@ -18,6 +18,7 @@ Examples
 from __future__ import annotations
 
 import argparse
+import inspect
 import os
 import sys
 import time
@@ -126,11 +127,11 @@ def _configure(p: argparse.ArgumentParser) -> None:
         "--precision",
         choices=("float64", "mixed", "shaped16"),
         default=None,
-        help="how the weight rows are held, as the Python stepper's weights=: float64 (exact, "
-        "the default), mixed (lags from 10 ms on in float32, Stepper(tail_float32_after=0.01); "
+        help="how the weight rows are held, as the Python stepper's weights=: float64 (exact), "
+        "mixed (lags from 10 ms on in float32, Stepper(tail_float32_after=0.01); "
         "with --wheels VehicleStepper(precision='mixed')) or shaped16 (int16 with error "
-        "feedback beyond 3.2 ms, Stepper(weights='shaped16')). With --speed-range the "
-        "default is shaped16, as the varying-speed stepper's (SpeedRows)",
+        "feedback beyond 3.2 ms, Stepper(weights='shaped16')). Default: the Python "
+        "stepper's own default (Stepper, VehicleStepper; with --speed-range speed_rows')",
     )
     p.add_argument(
         "--coupling", choices=("wheel", "displacement"), default=None,
@@ -309,8 +310,11 @@ def _run_speed(args: argparse.Namespace, model: Any, output: Path, start: float)
     estimate = 8.0 * speeds.size * (2 * len(offsets) - 1) * sr.DEFAULT_ROWS_PER_BAY * n_lags
     what = f"{speeds.size} speeds x {2 * len(offsets) - 1} offsets of Green matrices"
     check_memory(f"--speed-step {step:g}", estimate, what)
-    weights = {"float64": "exact", None: "shaped16"}.get(args.precision, args.precision)
-    precision = weights  # the varying-speed stepper's default: shaped16
+    if args.precision is None:  # the varying-speed stepper's own default representation
+        weights = inspect.signature(speed_simulation.speed_rows).parameters["weights"].default
+    else:
+        weights = {"float64": "exact"}.get(args.precision, args.precision)
+    precision = weights
     with progress_bar(args.quiet, "green table") as progress:
         rows = speed_simulation.speed_rows(model.track, settings, offsets, (lo, hi),
                                            speed_step=step, weights=weights,
