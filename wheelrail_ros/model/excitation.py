@@ -144,6 +144,12 @@ class Profile(Excitation):
             raise ExcitationError(f"{where}: outside must be 'error' or 'zero'")
         object.__setattr__(self, "x", tuple(x.tolist()))
         object.__setattr__(self, "z", tuple(z.tolist()))
+        # the arrays once: np.interp on the tuples converts them at every call (28 ms for
+        # 236k samples, per step of a run)
+        for name, values in (("_x", self.x), ("_z", self.z)):
+            array = np.array(values, dtype=float)  # a copy, read-only
+            array.flags.writeable = False
+            object.__setattr__(self, name, array)
 
     @classmethod
     def from_csv(
@@ -211,7 +217,7 @@ class Profile(Excitation):
             raise ExcitationError(
                 f"{self.source}: position {bad:.6g} m is outside the profile [{lo:.6g}, {hi:.6g}] m"
             )
-        return np.interp(x, self.x, self.z, left=0.0, right=0.0)
+        return np.interp(x, self._x, self._z, left=0.0, right=0.0)
 
 
 @dataclasses.dataclass(frozen=True)
