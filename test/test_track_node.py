@@ -3,7 +3,7 @@
 Each test starts the executable found through the ament index
 (<prefix>/lib/wheelrail_ros/track_node) as a separate process, on the
 ROS_DOMAIN_ID that ./scripts/test.sh gave this run, with discovery limited to
-localhost.
+localhost (the fixtures: test/conftest.py).
 """
 
 import math
@@ -17,11 +17,7 @@ import numpy as np
 import pytest
 
 rclpy = pytest.importorskip("rclpy")
-from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from geometry_msgs.msg import PointStamped, WrenchStamped  # noqa: E402
-from rclpy.node import Node  # noqa: E402
-from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
-from rclpy.time import Time  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 
@@ -41,7 +37,6 @@ pytestmark = pytest.mark.skipif(
 )
 
 CHEAP = GreenMatrixSettings(speed=24.0, dt=1e-4, memory=0.05, fmax_hz=2000.0, df_hz=4.0, nodes=10)
-QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 MODEL = parameters.preset("uic60")
 
 
@@ -52,104 +47,18 @@ def matrix_file(tmp_path_factory):
     return path
 
 
-@pytest.fixture(scope="module")
-def executable():
-    from ament_index_python.packages import get_package_prefix
-
-    exe = Path(get_package_prefix("wheelrail_ros")) / "lib" / "wheelrail_ros" / "track_node"
-    assert exe.is_file() and os.access(exe, os.X_OK)
-    return exe
-
-
-@pytest.fixture(scope="module")
-def client():
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    rclpy.init()
-    node = Node("test_client")
-    yield node
-    node.destroy_node()
-    rclpy.shutdown()
-
-
-class Running:
-    """A track_node process and the client's endpoints to it."""
-
-    def __init__(self, executable, client, params, tmp_path, extra=(), new_session=False):
-        args = [str(executable), "--ros-args"]
-        for key, value in params.items():
-            args += ["-p", f"{key}:={value}"]
-        args += list(extra)
-        self.log = open(tmp_path / f"node-{len(list(tmp_path.iterdir()))}.log", "w+")  # noqa: SIM115
-        self.proc = subprocess.Popen(args, stdout=self.log, stderr=subprocess.STDOUT,
-                                     start_new_session=new_session)
-        self.client = client
-        self.forces, self.rails, self.wheels, self.diagnostics = [], [], [], []
-        self.subs = [
-            client.create_subscription(WrenchStamped, "contact_force", self.forces.append, QOS),
-            client.create_subscription(PointStamped, "rail_displacement", self.rails.append, QOS),
-            client.create_subscription(PointStamped, "wheel_displacement", self.wheels.append,
-                                       QOS),
-            client.create_subscription(DiagnosticArray, "/diagnostics", self.diagnostics.append,
-                                       10),
-        ]
-        self.pubs = {}
-
-    def publisher(self, kind, topic):
-        if topic not in self.pubs:
-            self.pubs[topic] = self.client.create_publisher(kind, topic, QOS)
-        return self.pubs[topic]
-
-    def wait_for(self, condition, timeout=30.0):
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            if condition():
-                return True
-            assert self.proc.poll() is None, f"track_node died:\n{self.output()}"
-            rclpy.spin_once(self.client, timeout_sec=0.05)
-        return False
-
-    def wait_ready(self, topic="wheel_position"):
-        ok = self.wait_for(lambda: self.client.count_subscribers(topic) > 0
-                           and self.client.count_publishers("contact_force") > 0, 60.0)
-        assert ok, f"track_node did not come up:\n{self.output()}"
-        # Let discovery settle both ways before the first message.
-        self.wait_for(lambda: False, 0.5)
-
-    def output(self):
-        self.log.flush()
-        self.log.seek(0)
-        return self.log.read()
-
-    def stop(self):
-        if self.log.closed:
-            return
-        for sub in self.subs:
-            self.client.destroy_subscription(sub)
-        for pub in self.pubs.values():
-            self.client.destroy_publisher(pub)
-        if self.proc.poll() is None:
-            self.proc.terminate()
-            try:
-                code = self.proc.wait(20)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                raise
-            assert code == 0, self.output()
-        self.log.close()
-
-
 @pytest.fixture
-def start(executable, client, tmp_path):
-    running = []
+def start(track_node):
+    """Start track_node with its three state topics echoed: forces, rails, wheels."""
 
-    def _start(**params):
-        node = Running(executable, client, params, tmp_path)
-        running.append(node)
+    def _start(extra=(), new_session=False, **params):
+        node = track_node(params, extra=tuple(extra), new_session=new_session)
+        node.forces = node.echo(WrenchStamped, "contact_force")
+        node.rails = node.echo(PointStamped, "rail_displacement")
+        node.wheels = node.echo(PointStamped, "wheel_displacement")
         return node
 
-    yield _start
-    for node in running:
-        node.stop()
+    return _start
 
 
 def _base(matrix_file, **extra):
@@ -158,16 +67,8 @@ def _base(matrix_file, **extra):
     return params
 
 
-def _stamp(t):
-    return Time(seconds=t).to_msg()
-
-
 def _request(node, t, x, topic="wheel_position", z=0.0):
-    msg = PointStamped()
-    msg.header.stamp = _stamp(t)
-    msg.point.x = x
-    msg.point.z = z
-    node.publisher(PointStamped, topic).publish(msg)
+    node.publish(PointStamped, topic, node.point(t, x, z))
 
 
 def test_lockstep_forces_equal_the_batch_stepper(start, matrix_file, tmp_path):
@@ -251,19 +152,10 @@ def test_sim_time_advances_by_the_clock_delta(start, matrix_file):
     node.wait_ready()
     clock = node.publisher(Clock, "/clock")
     for t in (0.0, 0.001, 0.051):  # a 50 ms jump arrives as one /clock message
-        clock.publish(Clock(clock=_stamp(t)))
+        clock.publish(Clock(clock=node.stamp(t)))
         node.wait_for(lambda: False, 0.4)
     assert node.wait_for(lambda: node.rails and abs(node.rails[-1].point.x - 24 * 0.051) < 1e-9,
                          10.0), [m.point.x for m in node.rails]
-
-
-def _diagnostic(node, key):
-    for msg in reversed(node.diagnostics):
-        for status in msg.status:
-            for kv in status.values:
-                if kv.key == key:
-                    return kv.value
-    return None
 
 
 def test_bad_inputs_are_rejected_and_the_node_survives(start, matrix_file):
@@ -281,8 +173,8 @@ def test_bad_inputs_are_rejected_and_the_node_survives(start, matrix_file):
     assert node.wait_for(lambda: len(node.forces) >= 2)
     node.wait_for(lambda: False, 0.5)
     assert node.proc.poll() is None
-    assert node.wait_for(lambda: int(_diagnostic(node, "rejected_inputs") or 0) >= 6, 5.0)
-    assert int(_diagnostic(node, "speed_mismatch")) >= 1
+    assert node.wait_for(lambda: int(node.diagnostic("rejected_inputs") or 0) >= 6, 5.0)
+    assert int(node.diagnostic("speed_mismatch")) >= 1
     text = node.output()
     # One log line a second per kind of problem; every rejection is counted above.
     for needle in ("roughness nan is not finite", "static_load inf",
@@ -296,13 +188,13 @@ def test_bad_inputs_are_rejected_and_the_node_survives(start, matrix_file):
     assert stamps[-1] == pytest.approx(0.004)
 
 
-def test_parameters_are_listed_and_validated(start, matrix_file, client):
+def test_parameters_are_listed_and_validated(start, matrix_file, ros_client):
     from rclpy.parameter import Parameter
     from rclpy.parameter_client import AsyncParameterClient
 
     node = start(**_base(matrix_file, stepping_mode="lockstep"))
     node.wait_ready()
-    params = AsyncParameterClient(client, "track_node")
+    params = AsyncParameterClient(ros_client, "track_node")
     assert params.wait_for_services(timeout_sec=20.0)
 
     def call(future):
@@ -332,12 +224,8 @@ def test_parameters_are_listed_and_validated(start, matrix_file, client):
         ({"track": "nope"}, "nope"),
     ],
 )
-def test_startup_errors_exit_nonzero_with_the_reason(executable, matrix_file, params, needle):
-    args = {**_base(matrix_file), **params}
-    cmd = [str(executable), "--ros-args"]
-    for key, value in args.items():
-        cmd += ["-p", f"{key}:={value}"]
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+def test_startup_errors_exit_nonzero_with_the_reason(run_track_node, matrix_file, params, needle):
+    proc = run_track_node({**_base(matrix_file), **params})
     assert proc.returncode == 1, proc.stderr
     assert needle in proc.stderr
     assert "Traceback" not in proc.stderr
@@ -372,10 +260,6 @@ def test_launch_file_is_installed_and_starts_track_node():
 # --- issue: robust to any message, any clock, any launch ----------------------------
 
 
-def _value(node, key):
-    return _diagnostic(node, key)
-
-
 def test_requests_beyond_the_horizon_are_rejected_and_long_ones_split(start, matrix_file):
     # 1. A request stamped at wall time (~1.8e9 s) is refused, counted and logged; the next
     # valid one is answered. A long one (8 s, 80k steps, done in chunks between which the
@@ -390,7 +274,7 @@ def test_requests_beyond_the_horizon_are_rejected_and_long_ones_split(start, mat
     _request(node, time.time(), 0.0, topic="wheel_displacement", z=-z0)
     _request(node, 8.0, 0.0, topic="wheel_displacement", z=-z0)
     assert node.wait_for(lambda: len(node.forces) >= 1, 60.0), node.output()
-    assert node.wait_for(lambda: int(_value(node, "beyond_horizon") or 0) >= 1, 10.0)
+    assert node.wait_for(lambda: int(node.diagnostic("beyond_horizon") or 0) >= 1, 10.0)
     assert "max_lockstep_advance" in node.output()
     stamp = node.forces[0].header.stamp
     assert stamp.sec + 1e-9 * stamp.nanosec == pytest.approx(8.0)
@@ -400,7 +284,7 @@ def test_requests_beyond_the_horizon_are_rejected_and_long_ones_split(start, mat
     _request(node, 18.5, 0.0, topic="wheel_displacement", z=-z0)
     _request(node, 8.001, 0.0, topic="wheel_displacement", z=-z0)
     assert node.wait_for(lambda: len(node.forces) >= 2, 30.0), node.output()
-    assert node.wait_for(lambda: int(_value(node, "beyond_horizon") or 0) >= 2, 10.0)
+    assert node.wait_for(lambda: int(node.diagnostic("beyond_horizon") or 0) >= 2, 10.0)
 
 
 def test_a_clock_that_jumps_back_is_followed_with_a_warning(start, matrix_file):
@@ -413,21 +297,21 @@ def test_a_clock_that_jumps_back_is_followed_with_a_warning(start, matrix_file):
     assert node.wait_for(lambda: clock.get_subscription_count() >= 1, 10.0)
     node.wait_for(lambda: False, 0.5)
     for t in (0.0, 0.05, 0.01, 0.03):
-        clock.publish(Clock(clock=_stamp(t)))
+        clock.publish(Clock(clock=node.stamp(t)))
         node.wait_for(lambda: False, 0.4)
     assert node.wait_for(lambda: node.rails and abs(node.rails[-1].point.x - 24 * 0.07) < 1e-9,
                          10.0), ([m.point.x for m in node.rails], node.output())
     assert "the clock jumped back from 0.05 s to 0.01 s" in node.output()
-    assert node.wait_for(lambda: int(_value(node, "clock_jumps_back") or 0) == 1, 5.0)
+    assert node.wait_for(lambda: int(node.diagnostic("clock_jumps_back") or 0) == 1, 5.0)
 
 
-def test_use_sim_time_set_at_runtime_follows_the_clock(start, matrix_file, client):
+def test_use_sim_time_set_at_runtime_follows_the_clock(start, matrix_file, ros_client):
     from rclpy.parameter import Parameter
     from rclpy.parameter_client import AsyncParameterClient
 
     node = start(**_base(matrix_file, stepping_mode="timer", tick_rate=50.0, steps_per_tick=1))
     node.wait_ready()
-    params = AsyncParameterClient(client, "track_node")
+    params = AsyncParameterClient(ros_client, "track_node")
     assert params.wait_for_services(timeout_sec=20.0)
     future = params.set_parameters([Parameter("use_sim_time", value=True)])
     assert node.wait_for(future.done, 20.0) and future.result().results[0].successful
@@ -436,7 +320,7 @@ def test_use_sim_time_set_at_runtime_follows_the_clock(start, matrix_file, clien
     node.wait_for(lambda: False, 0.5)
     positions = []
     for t in (100.0, 100.05):
-        clock.publish(Clock(clock=_stamp(t)))
+        clock.publish(Clock(clock=node.stamp(t)))
         node.wait_for(lambda: False, 0.5)
         positions.append(node.rails[-1].point.x)
     # From the switch on, the node advances by the clock's delta (and not by 100 s).
@@ -460,78 +344,63 @@ def test_integers_are_accepted_for_doubles(start, matrix_file, params):
         ({"stepping_mode": "sometimes"}, "it must be one of timer, lockstep"),
     ],
 )
-def test_bad_startup_values_are_one_line_naming_value_and_range(executable, matrix_file, params,
-                                                                needle):
-    cmd = [str(executable), "--ros-args"]
-    for key, value in {**_base(matrix_file), **params}.items():
-        cmd += ["-p", f"{key}:={value}"]
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+def test_bad_startup_values_are_one_line_naming_value_and_range(run_track_node, matrix_file,
+                                                                params, needle):
+    proc = run_track_node({**_base(matrix_file), **params})
     assert proc.returncode == 1, proc.stderr
     assert needle in proc.stderr
     assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr, proc.stderr
 
 
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
-def test_group_sigint_and_sigterm_stop_cleanly(executable, matrix_file, client, tmp_path, signum):
+def test_group_sigint_and_sigterm_stop_cleanly(start, matrix_file, signum):
     # 6. A terminal Ctrl-C reaches the whole process group (twice here: the terminal and
     # a launcher forwarding it); SIGTERM is what `ros2 launch` sends after that.
-    node = Running(executable, client, _base(matrix_file, stepping_mode="timer",
-                                             tick_rate=50.0), tmp_path, new_session=True)
-    try:
-        node.wait_ready()
-        assert node.wait_for(lambda: len(node.forces) > 2, 30.0)
-        os.killpg(node.proc.pid, signum)
-        os.killpg(node.proc.pid, signum)
-        assert node.proc.wait(30) == 0, node.output()
-        text = node.output()
-        assert "Traceback" not in text and "KeyboardInterrupt" not in text, text
-        assert "shutting down" in text
-    finally:
-        node.stop()
+    node = start(new_session=True, **_base(matrix_file, stepping_mode="timer", tick_rate=50.0))
+    node.wait_ready()
+    assert node.wait_for(lambda: len(node.forces) > 2, 30.0)
+    os.killpg(node.proc.pid, signum)
+    os.killpg(node.proc.pid, signum)
+    assert node.proc.wait(30) == 0, node.output()
+    text = node.output()
+    assert "Traceback" not in text and "KeyboardInterrupt" not in text, text
+    assert "shutting down" in text
 
 
-def test_diagnostics_name_the_node_and_yaml_applies_to_any_name(executable, client, matrix_file,
-                                                                  tmp_path):
+def test_diagnostics_name_the_node_and_yaml_applies_to_any_name(start, matrix_file, tmp_path):
     # 9, 10. Two track nodes are told apart by their fully qualified names; hardware_id is
     # a parameter; a parameter file keyed /** applies under a remapped name and namespace.
     params = tmp_path / "params.yaml"
     params.write_text("/**:\n  ros__parameters:\n    hardware_id: left_rail\n"
                       "    diagnostics_period: 0.2\n")
-    node = Running(executable, client, _base(matrix_file, stepping_mode="lockstep"), tmp_path,
-                   extra=["--params-file", str(params), "-r", "__ns:=/left",
-                          "-r", "__node:=my_track"])
-    try:
-        names = {}
+    node = start(extra=["--params-file", str(params), "-r", "__ns:=/left",
+                        "-r", "__node:=my_track"], **_base(matrix_file, stepping_mode="lockstep"))
 
-        def on_diagnostics(msg):
-            for status in msg.status:
-                names[status.name] = status.hardware_id
+    def names():
+        return {s.name: s.hardware_id for m in node.diagnostics for s in m.status}
 
-        sub = client.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, 10)
-        assert node.wait_for(lambda: "wheelrail_ros: /left/my_track" in names, 60.0), names
-        assert names["wheelrail_ros: /left/my_track"] == "left_rail"
-        client.destroy_subscription(sub)
-    finally:
-        node.stop()
+    assert node.wait_for(lambda: "wheelrail_ros: /left/my_track" in names(), 60.0), names()
+    assert names()["wheelrail_ros: /left/my_track"] == "left_rail"
 
 
-def test_messages_for_help_bad_files_and_cache(executable, tmp_path, matrix_file):
+def test_messages_for_help_bad_files_and_cache(track_node_executable, tmp_path, matrix_file):
+    exe = track_node_executable
     # 12. --help prints the usage (without ROS, without AMENT_PREFIX_PATH); a file that is
     # not an npz is named as such; an unusable cache directory names WHEELRAIL_CACHE_DIR.
     env = {k: v for k, v in os.environ.items() if k != "AMENT_PREFIX_PATH"}
-    proc = subprocess.run([str(executable), "--help"], capture_output=True, text=True,
+    proc = subprocess.run([str(exe), "--help"], capture_output=True, text=True,
                           timeout=60, env=env)
     assert proc.returncode == 0 and proc.stdout.startswith("usage: track_node")
     assert "max_lockstep_advance" in proc.stdout and not proc.stderr
     text = tmp_path / "matrix.npz"
     text.write_text("not a matrix\n")
-    proc = subprocess.run([str(executable), "--ros-args", "-p", f"green_matrix_file:={text}"],
+    proc = subprocess.run([str(exe), "--ros-args", "-p", f"green_matrix_file:={text}"],
                           capture_output=True, text=True, timeout=60, env=env)
     assert proc.returncode == 1 and "is not a Green matrix file" in proc.stderr, proc.stderr
     assert "pickle" not in proc.stderr and "Traceback" not in proc.stderr
     blocker = tmp_path / "a_file"
     blocker.write_text("")
-    proc = subprocess.run([str(executable)], capture_output=True, text=True, timeout=60,
+    proc = subprocess.run([str(exe)], capture_output=True, text=True, timeout=60,
                           env={**env, "WHEELRAIL_CACHE_DIR": str(blocker / "cache")})
     assert proc.returncode == 1 and "WHEELRAIL_CACHE_DIR" in proc.stderr, proc.stderr
     assert "Traceback" not in proc.stderr and proc.stderr.count("\n") == 1
@@ -557,14 +426,14 @@ def test_status_line_and_wheelrail_monitor(start, matrix_file):
 
 
 def test_static_load_parameter_follows_the_topic_and_changes_are_logged(start, matrix_file,
-                                                                         client):
+                                                                         ros_client):
     # 11, 12. A static_load message updates the parameter; a parameter change is logged.
     from rclpy.parameter import Parameter
     from rclpy.parameter_client import AsyncParameterClient
 
     node = start(**_base(matrix_file, stepping_mode="lockstep"))
     node.wait_ready()
-    params = AsyncParameterClient(client, "track_node")
+    params = AsyncParameterClient(ros_client, "track_node")
     assert params.wait_for_services(timeout_sec=20.0)
     node.publisher(Float64, "static_load").publish(Float64(data=80e3))
 
@@ -594,16 +463,16 @@ def _run_until_ready(executable, env, *params):
     return proc.returncode, "".join(lines)
 
 
-def test_cache_messages_say_hit_miss_or_why_recomputed(executable, tmp_path):
+def test_cache_messages_say_hit_miss_or_why_recomputed(track_node_executable, tmp_path):
     # 12. The log says computing on a miss, names the file on a hit, and says why a
     # damaged entry is recomputed (a small matrix: dt 0.1 ms, memory 20 ms).
     env = {**os.environ, "WHEELRAIL_CACHE_DIR": str(tmp_path / "cache")}
     params = ("dt:=0.0001", "memory:=0.02", "stepping_mode:=lockstep")
-    code, text = _run_until_ready(executable, env, *params)
+    code, text = _run_until_ready(track_node_executable, env, *params)
     assert code == 0 and "computing" in text and "cache hit" not in text, text
-    code, text = _run_until_ready(executable, env, *params)
+    code, text = _run_until_ready(track_node_executable, env, *params)
     assert code == 0 and "cache hit" in text and "computing" not in text, text
     (entry,) = [f for f in (tmp_path / "cache").glob("*.wrgm") if str(f) in text]
     entry.write_bytes(entry.read_bytes()[:1000])  # truncated
-    code, text = _run_until_ready(executable, env, *params)
+    code, text = _run_until_ready(track_node_executable, env, *params)
     assert code == 0 and f"recomputing {entry}" in text, text

@@ -1,23 +1,17 @@
 """The installed track_node at a varying speed: the stamped wheel_position drives the contact point.
 
 Real processes (the executable through the ament index, this run's ROS_DOMAIN_ID,
-localhost discovery); the node's matrices come from a per-test cache directory.
+localhost discovery; the fixtures: test/conftest.py); the node's matrices come from a
+per-module cache directory.
 """
 
 import os
-import subprocess
-import time
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 rclpy = pytest.importorskip("rclpy")
-from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from geometry_msgs.msg import PointStamped, TwistStamped, WrenchStamped  # noqa: E402
-from rclpy.node import Node  # noqa: E402
-from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
-from rclpy.time import Time  # noqa: E402
 
 from wheelrail_ros.model import parameters  # noqa: E402
 from wheelrail_ros.model.green_matrix import GreenMatrixSettings, compute_green_matrix  # noqa: E402
@@ -29,31 +23,8 @@ pytestmark = pytest.mark.skipif(
 )
 
 CHEAP = GreenMatrixSettings(speed=24.0, dt=1e-4, memory=0.05, fmax_hz=2000.0, df_hz=4.0, nodes=10)
-QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 MODEL = parameters.preset("uic60")
 RANGE = (20.0, 26.0)
-
-
-def _exe():
-    from ament_index_python.packages import get_package_prefix
-
-    return Path(get_package_prefix("wheelrail_ros")) / "lib" / "wheelrail_ros" / "track_node"
-
-
-def _stamp(t):
-    return Time(seconds=t).to_msg()
-
-
-def _seconds(stamp):
-    return stamp.sec + 1e-9 * stamp.nanosec
-
-
-def _diagnostic(messages, key):
-    for msg in reversed(messages):
-        for kv in msg.status[0].values:
-            if kv.key == key:
-                return kv.value
-    return None
 
 
 @pytest.fixture(scope="module")
@@ -69,139 +40,76 @@ def cheap(tmp_path_factory):
     return matrix, cache, rows
 
 
-def _start(cheap, tmp_path, **params):
+def _start(track_node, cheap, **params):
     matrix, cache, _ = cheap
-    args = [str(_exe()), "--ros-args"]
-    for key, value in {"green_matrix_file": matrix, "speed": 24.0, "dt": 0.0, "memory": 0.0,
-                       "speed_min": RANGE[0], "speed_max": RANGE[1], "initial_state": "preloaded",
-                       "diagnostics_period": 0.2, **params}.items():  # fmt: skip
-        args += ["-p", f"{key}:={value}"]
-    log = open(tmp_path / "node.log", "w+")  # noqa: SIM115
-    env = {**os.environ, "WHEELRAIL_CACHE_DIR": str(cache)}
-    return subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT, env=env), log
+    return track_node({"green_matrix_file": matrix, "speed": 24.0, "dt": 0.0, "memory": 0.0,
+                       "speed_min": RANGE[0], "speed_max": RANGE[1],
+                       "initial_state": "preloaded", "diagnostics_period": 0.2, **params},
+                      env={**os.environ, "WHEELRAIL_CACHE_DIR": str(cache)})  # fmt: skip
 
 
-def test_braking_wheel_drives_the_contact_point_and_equals_the_batch_stepper(cheap, tmp_path):
+def test_braking_wheel_drives_the_contact_point_and_equals_the_batch_stepper(cheap, track_node):
     rows = cheap[2]
-    proc, log = _start(cheap, tmp_path, stepping_mode="lockstep")
-    rclpy.init()
-    client = Node("test_braking_master")
-    forces, rails, velocities, diagnostics = [], [], [], []
-    client.create_subscription(WrenchStamped, "contact_force", forces.append, QOS)
-    client.create_subscription(PointStamped, "rail_displacement", rails.append, QOS)
-    client.create_subscription(TwistStamped, "wheel_velocity", velocities.append, QOS)
-    client.create_subscription(DiagnosticArray, "/diagnostics", diagnostics.append, 10)
-    position = client.create_publisher(PointStamped, "wheel_position", QOS)
-
-    def output():
-        log.flush()
-        log.seek(0)
-        return log.read()
-
-    def wait_for(condition, timeout=90.0):
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            if condition():
-                return True
-            assert proc.poll() is None, output()
-            rclpy.spin_once(client, timeout_sec=0.05)
-        return False
+    node = _start(track_node, cheap, stepping_mode="lockstep")
+    forces = node.echo(WrenchStamped, "contact_force")
+    rails = node.echo(PointStamped, "rail_displacement")
+    velocities = node.echo(TwistStamped, "wheel_velocity")
 
     def send(t, x):
-        msg = PointStamped()
-        msg.header.stamp = _stamp(t)
-        msg.point.x = x
-        position.publish(msg)
+        node.publish(PointStamped, "wheel_position", node.point(t, x))
 
-    try:
-        assert wait_for(lambda: client.count_subscribers("wheel_position") > 0
-                        and client.count_publishers("contact_force") > 0), output()
-        wait_for(lambda: False, 0.5)
-        # Braking at 40 m/s^2 from 24 m/s, 5 steps per request: the speed the node sees is
-        # that of each request interval, (x_k - x_k-1) / (5 dt).
-        dt, block, n_req = CHEAP.dt, 5, 30
-        t = np.arange(1, n_req + 1) * block * dt
-        x = 24.0 * t - 0.5 * 40.0 * t**2
-        for tk, xk in zip(t, x, strict=True):
-            send(tk, xk)
-        assert wait_for(lambda: len(forces) >= n_req and len(rails) >= n_req
-                        and len(velocities) >= n_req), output()
-        batch = VehicleStepper(rows, MODEL.wheel, MODEL.contact, initial="preloaded",
-                               speed=24.0)
-        path = np.concatenate([[0.0], x])
-        per_step = np.concatenate([a + (b - a) * np.arange(1, block + 1) / block
-                                   for a, b in zip(path[:-1], path[1:], strict=True)])
-        out = batch.advance(len(per_step), position=per_step)
-        got = np.array([m.wrench.force.z for m in forces[:n_req]])
-        np.testing.assert_allclose([_seconds(m.header.stamp) for m in forces[:n_req]], t,
-                                   atol=1e-9)
-        np.testing.assert_allclose(got, out["force"][block - 1 :: block, 0], rtol=1e-9)
-        np.testing.assert_allclose([m.point.x for m in rails[:n_req]], x, atol=1e-9)
-        v = [m.twist.linear.x for m in velocities[:n_req]]
-        np.testing.assert_allclose(v, np.diff(path) / (block * dt), rtol=1e-9)
-        assert v[-1] == pytest.approx(24.0 - 40.0 * (t[-1] - 0.5 * block * dt))  # it braked
+    node.wait_ready()
+    # Braking at 40 m/s^2 from 24 m/s, 5 steps per request: the speed the node sees is
+    # that of each request interval, (x_k - x_k-1) / (5 dt).
+    dt, block, n_req = CHEAP.dt, 5, 30
+    t = np.arange(1, n_req + 1) * block * dt
+    x = 24.0 * t - 0.5 * 40.0 * t**2
+    for tk, xk in zip(t, x, strict=True):
+        send(tk, xk)
+    assert node.wait_for(lambda: len(forces) >= n_req and len(rails) >= n_req
+                         and len(velocities) >= n_req, 90.0), node.output()  # fmt: skip
+    batch = VehicleStepper(rows, MODEL.wheel, MODEL.contact, initial="preloaded", speed=24.0)
+    path = np.concatenate([[0.0], x])
+    per_step = np.concatenate([a + (b - a) * np.arange(1, block + 1) / block
+                               for a, b in zip(path[:-1], path[1:], strict=True)])  # fmt: skip
+    out = batch.advance(len(per_step), position=per_step)
+    got = np.array([m.wrench.force.z for m in forces[:n_req]])
+    np.testing.assert_allclose([node.seconds(m.header.stamp) for m in forces[:n_req]], t,
+                               atol=1e-9)  # fmt: skip
+    np.testing.assert_allclose(got, out["force"][block - 1 :: block, 0], rtol=1e-9)
+    np.testing.assert_allclose([m.point.x for m in rails[:n_req]], x, atol=1e-9)
+    v = [m.twist.linear.x for m in velocities[:n_req]]
+    np.testing.assert_allclose(v, np.diff(path) / (block * dt), rtol=1e-9)
+    assert v[-1] == pytest.approx(24.0 - 40.0 * (t[-1] - 0.5 * block * dt))  # it braked
 
-        # A request needing 30 m/s is refused and counted; the next valid one is answered.
-        send(t[-1] + block * dt, x[-1] + 30.0 * block * dt)
-        send(t[-1] + block * dt, x[-1] + 22.0 * block * dt)
-        assert wait_for(lambda: len(forces) >= n_req + 1), output()
-        assert _seconds(forces[-1].header.stamp) == pytest.approx(t[-1] + block * dt)
-        assert wait_for(lambda: _diagnostic(diagnostics, "speed_out_of_range") == "1", 10.0)
-        assert "needs 30 m/s" in output() and "outside speed_min, speed_max = [20, 26]" \
-            in output(), output()
-    finally:
-        client.destroy_node()
-        rclpy.shutdown()
-        proc.terminate()
-        assert proc.wait(30) == 0, output()
-        log.close()
+    # A request needing 30 m/s is refused and counted; the next valid one is answered.
+    send(t[-1] + block * dt, x[-1] + 30.0 * block * dt)
+    send(t[-1] + block * dt, x[-1] + 22.0 * block * dt)
+    assert node.wait_for(lambda: len(forces) >= n_req + 1, 90.0), node.output()
+    assert node.seconds(forces[-1].header.stamp) == pytest.approx(t[-1] + block * dt)
+    assert node.wait_for(lambda: node.diagnostic("speed_out_of_range") == "1", 10.0)
+    text = node.output()
+    assert "needs 30 m/s" in text and "outside speed_min, speed_max = [20, 26]" in text, text
 
 
-def test_timer_mode_steps_at_the_speed_of_the_stamped_positions(cheap, tmp_path):
+def test_timer_mode_steps_at_the_speed_of_the_stamped_positions(cheap, track_node):
     # Two positions 1 s apart give 21 m/s: every tick then moves the contact point by
     # 21 m/s x 10 steps x 0.1 ms; a third position giving 40 m/s is refused and counted.
-    proc, log = _start(cheap, tmp_path, stepping_mode="timer", tick_rate=20.0,
-                       steps_per_tick=10)
-    rclpy.init()
-    client = Node("test_timer_speed")
-    rails, diagnostics = [], []
-    client.create_subscription(PointStamped, "rail_displacement", rails.append, QOS)
-    client.create_subscription(DiagnosticArray, "/diagnostics", diagnostics.append, 10)
-    position = client.create_publisher(PointStamped, "wheel_position", QOS)
-
-    def wait_for(condition, timeout=90.0):
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            if condition():
-                return True
-            assert proc.poll() is None
-            rclpy.spin_once(client, timeout_sec=0.05)
-        return False
-
-    try:
-        assert wait_for(lambda: client.count_subscribers("wheel_position") > 0 and rails)
-        for t, x in ((1.0, 5.0), (2.0, 26.0), (3.0, 66.0)):
-            msg = PointStamped()
-            msg.header.stamp = _stamp(t)
-            msg.point.x = x
-            position.publish(msg)
-        assert wait_for(lambda: _diagnostic(diagnostics, "speed_m_per_s") == "21", 30.0)
-        first = len(rails)
-        assert wait_for(lambda: len(rails) >= first + 3, 30.0)
-        step = np.diff([m.point.x for m in rails[first:]])
-        np.testing.assert_allclose(step, 21.0 * 10 * CHEAP.dt, rtol=1e-9)
-        assert wait_for(lambda: _diagnostic(diagnostics, "speed_out_of_range") == "1", 10.0)
-    finally:
-        client.destroy_node()
-        rclpy.shutdown()
-        proc.terminate()
-        code = proc.wait(30)
-        log.seek(0)
-        assert code == 0, log.read()
-        log.close()
+    node = _start(track_node, cheap, stepping_mode="timer", tick_rate=20.0, steps_per_tick=10)
+    rails = node.echo(PointStamped, "rail_displacement")
+    assert node.wait_for(lambda: node.client.count_subscribers("wheel_position") > 0 and rails,
+                         90.0), node.output()  # fmt: skip
+    for t, x in ((1.0, 5.0), (2.0, 26.0), (3.0, 66.0)):
+        node.publish(PointStamped, "wheel_position", node.point(t, x))
+    assert node.wait_for(lambda: node.diagnostic("speed_m_per_s") == "21", 30.0)
+    first = len(rails)
+    assert node.wait_for(lambda: len(rails) >= first + 3, 30.0)
+    step = np.diff([m.point.x for m in rails[first:]])
+    np.testing.assert_allclose(step, 21.0 * 10 * CHEAP.dt, rtol=1e-9)
+    assert node.wait_for(lambda: node.diagnostic("speed_out_of_range") == "1", 10.0)
 
 
-def test_two_wheels_at_a_varying_speed_take_their_positions_and_loads(cheap, tmp_path):
+def test_two_wheels_at_a_varying_speed_take_their_positions_and_loads(cheap, track_node):
     # A bogie master sends each wheel's position and load (lockstep_trigger both): the
     # wheels' positions must agree (a_1 = 2.5 m behind); a step where they do not is refused.
     from wheelrail_ros.model.speed_simulation import speed_rows
@@ -209,76 +117,39 @@ def test_two_wheels_at_a_varying_speed_take_their_positions_and_loads(cheap, tmp
     matrix, cache, _ = cheap
     rows = speed_rows(MODEL.track, CHEAP, offsets=(0.0, 2.5), speed_range=RANGE,
                       cache_dir=cache)
-    proc, log = _start(cheap, tmp_path, stepping_mode="lockstep", coupling="wheel",
-                       lockstep_trigger="both", wheel_offsets="[0.0, 2.5]")
-    rclpy.init()
-    client = Node("test_bogie_speed")
-    forces = [[], []]
-    diagnostics = []
-    for i in range(2):
-        client.create_subscription(WrenchStamped, f"wheel_{i}/contact_force", forces[i].append,
-                                   QOS)  # fmt: skip
-    client.create_subscription(DiagnosticArray, "/diagnostics", diagnostics.append, 10)
-    pos = [client.create_publisher(PointStamped, f"wheel_{i}/wheel_position", QOS)
-           for i in range(2)]  # fmt: skip
-    load = [client.create_publisher(WrenchStamped, f"wheel_{i}/static_load_stamped", QOS)
-            for i in range(2)]  # fmt: skip
-
-    def wait_for(condition, timeout=90.0):
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            if condition():
-                return True
-            assert proc.poll() is None
-            rclpy.spin_once(client, timeout_sec=0.05)
-        return False
+    node = _start(track_node, cheap, stepping_mode="lockstep", coupling="wheel",
+                  lockstep_trigger="both", wheel_offsets="[0.0, 2.5]")  # fmt: skip
+    forces = [node.echo(WrenchStamped, f"wheel_{i}/contact_force") for i in range(2)]
 
     def send(t, x_lead, loads, shift=0.0):
         for i, a in enumerate((0.0, 2.5)):
-            msg = PointStamped()
-            msg.header.stamp = _stamp(t)
-            msg.point.x = x_lead - a + (shift if i == 1 else 0.0)
-            pos[i].publish(msg)
-            w = WrenchStamped()
-            w.header.stamp = _stamp(t)
-            w.wrench.force.z = -loads[i]
-            load[i].publish(w)
+            x = x_lead - a + (shift if i == 1 else 0.0)
+            node.publish(PointStamped, f"wheel_{i}/wheel_position", node.point(t, x))
+            node.publish(WrenchStamped, f"wheel_{i}/static_load_stamped", node.load(t, loads[i]))
 
-    try:
-        assert wait_for(lambda: client.count_subscribers("wheel_1/static_load_stamped") > 0
-                        and client.count_publishers("wheel_1/contact_force") > 0)
-        wait_for(lambda: False, 0.5)
-        dt, block, n_req = CHEAP.dt, 4, 12
-        t = np.arange(1, n_req + 1) * block * dt
-        x = 24.0 * t + 0.5 * 60.0 * t**2  # accelerating
-        loads = 1e5 * (1.0 + 0.03 * np.sin(np.arange(1, n_req + 1)[:, None] * [1.1, 0.4]))
-        for k in range(n_req):
-            send(t[k], x[k], loads[k])
-        assert wait_for(lambda: min(map(len, forces)) >= n_req)
-        batch = VehicleStepper(rows, MODEL.wheel, MODEL.contact, initial="preloaded",
-                               speed=24.0)
-        path = np.concatenate([[0.0], x])
-        lpath = np.vstack([[1e5, 1e5], loads])
-        ramp = (np.arange(1, block + 1) / block)[:, None]
-        xs = np.concatenate([a + (b - a) * ramp[:, 0] for a, b in zip(path[:-1], path[1:],
-                                                                       strict=True)])  # fmt: skip
-        p0 = np.concatenate([a + (b - a) * ramp for a, b in zip(lpath[:-1], lpath[1:],
-                                                                 strict=True)])  # fmt: skip
-        out = batch.advance(len(xs), position=xs, static_load=p0)
-        for i in range(2):
-            got = [m.wrench.force.z for m in forces[i][:n_req]]
-            np.testing.assert_allclose(got, out["force"][block - 1 :: block, i], rtol=1e-9)
-        send(t[-1] + block * dt, x[-1] + 25.0 * block * dt, loads[-1], shift=0.01)
-        assert wait_for(lambda: _diagnostic(diagnostics, "speed_mismatch") == "1", 10.0)
-        assert len(forces[0]) == n_req
-    finally:
-        client.destroy_node()
-        rclpy.shutdown()
-        proc.terminate()
-        code = proc.wait(30)
-        log.seek(0)
-        assert code == 0, log.read()
-        log.close()
+    node.wait_ready("wheel_1/static_load_stamped", "wheel_1/contact_force")
+    dt, block, n_req = CHEAP.dt, 4, 12
+    t = np.arange(1, n_req + 1) * block * dt
+    x = 24.0 * t + 0.5 * 60.0 * t**2  # accelerating
+    loads = 1e5 * (1.0 + 0.03 * np.sin(np.arange(1, n_req + 1)[:, None] * [1.1, 0.4]))
+    for k in range(n_req):
+        send(t[k], x[k], loads[k])
+    assert node.wait_for(lambda: min(map(len, forces)) >= n_req, 90.0), node.output()
+    batch = VehicleStepper(rows, MODEL.wheel, MODEL.contact, initial="preloaded", speed=24.0)
+    path = np.concatenate([[0.0], x])
+    lpath = np.vstack([[1e5, 1e5], loads])
+    ramp = (np.arange(1, block + 1) / block)[:, None]
+    xs = np.concatenate([a + (b - a) * ramp[:, 0] for a, b in zip(path[:-1], path[1:],
+                                                                   strict=True)])  # fmt: skip
+    p0 = np.concatenate([a + (b - a) * ramp for a, b in zip(lpath[:-1], lpath[1:],
+                                                             strict=True)])  # fmt: skip
+    out = batch.advance(len(xs), position=xs, static_load=p0)
+    for i in range(2):
+        got = [m.wrench.force.z for m in forces[i][:n_req]]
+        np.testing.assert_allclose(got, out["force"][block - 1 :: block, i], rtol=1e-9)
+    send(t[-1] + block * dt, x[-1] + 25.0 * block * dt, loads[-1], shift=0.01)
+    assert node.wait_for(lambda: node.diagnostic("speed_mismatch") == "1", 10.0)
+    assert len(forces[0]) == n_req
 
 
 @pytest.mark.parametrize(
@@ -290,10 +161,7 @@ def test_two_wheels_at_a_varying_speed_take_their_positions_and_loads(cheap, tmp
          "needs coupling wheel"),
     ],
 )
-def test_bad_speed_ranges_are_one_line_and_exit_1(params, needle):
-    cmd = [str(_exe()), "--ros-args"]
-    for key, value in params.items():
-        cmd += ["-p", f"{key}:={value}"]
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+def test_bad_speed_ranges_are_one_line_and_exit_1(run_track_node, params, needle):
+    proc = run_track_node(params)
     assert proc.returncode == 1, proc.stderr
     assert needle in proc.stderr and proc.stderr.count("\n") == 1, proc.stderr

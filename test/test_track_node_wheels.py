@@ -1,23 +1,17 @@
 """The installed track_node with several wheels (wheel_offsets), driven as a bogie master would.
 
 Real processes: the executable found through the ament index, on this run's
-ROS_DOMAIN_ID with discovery limited to localhost (./scripts/test.sh sets both).
+ROS_DOMAIN_ID with discovery limited to localhost (./scripts/test.sh sets both; the
+fixtures: test/conftest.py).
 """
 
 import os
-import subprocess
-import time
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 rclpy = pytest.importorskip("rclpy")
-from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from geometry_msgs.msg import PointStamped, WrenchStamped  # noqa: E402
-from rclpy.node import Node  # noqa: E402
-from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
-from rclpy.time import Time  # noqa: E402
 
 from wheelrail_ros.model import parameters  # noqa: E402
 from wheelrail_ros.model.green_matrix import GreenMatrixSettings, compute_green_matrix  # noqa: E402
@@ -30,7 +24,6 @@ pytestmark = pytest.mark.skipif(
 )
 
 CHEAP = GreenMatrixSettings(speed=24.0, dt=1e-4, memory=0.05, fmax_hz=2000.0, df_hz=4.0, nodes=10)
-QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 MODEL = parameters.preset("uic60")
 OFFSETS = (0.0, 2.5)  # 2.5 m is not a whole number of V dt = 2.4 mm: the exact shifted rows
 
@@ -46,123 +39,24 @@ def vehicle(tmp_path_factory):
     return vehicle, path
 
 
-@pytest.fixture(scope="module")
-def executable():
-    from ament_index_python.packages import get_package_prefix
-
-    exe = Path(get_package_prefix("wheelrail_ros")) / "lib" / "wheelrail_ros" / "track_node"
-    assert exe.is_file() and os.access(exe, os.X_OK)
-    return exe
-
-
-@pytest.fixture(scope="module")
-def client():
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    rclpy.init()
-    node = Node("test_bogie_master")
-    yield node
-    node.destroy_node()
-    rclpy.shutdown()
-
-
-def _stamp(t):
-    return Time(seconds=t).to_msg()
-
-
-class Bogie:
-    """A track_node process with two wheels and a master's endpoints per wheel."""
-
-    def __init__(self, executable, client, tmp_path, **params):
-        base = {"green_matrix_file": params.pop("matrix"), "speed": 0.0, "dt": 0.0,
-                "memory": 0.0, "wheel_offsets": "[0.0, 2.5]", "stepping_mode": "lockstep",
-                "initial_state": "preloaded", "diagnostics_period": 0.2}
-        base.update(params)
-        args = [str(executable), "--ros-args"]
-        for key, value in base.items():
-            args += ["-p", f"{key}:={value}"]
-        self.log = open(tmp_path / "node.log", "w+")  # noqa: SIM115
-        self.proc = subprocess.Popen(args, stdout=self.log, stderr=subprocess.STDOUT)
-        self.client = client
-        self.forces = [[], []]
-        self.wheels = [[], []]
-        self.diagnostics = []
-        self.subs = [client.create_subscription(DiagnosticArray, "/diagnostics",
-                                                self.diagnostics.append, 10)]
-        self.pubs = {}
-        for i in range(2):
-            self.subs.append(client.create_subscription(
-                WrenchStamped, f"wheel_{i}/contact_force", self.forces[i].append, QOS))
-            self.subs.append(client.create_subscription(
-                PointStamped, f"wheel_{i}/wheel_displacement", self.wheels[i].append, QOS))
-
-    def publish(self, kind, topic, msg):
-        if topic not in self.pubs:
-            self.pubs[topic] = self.client.create_publisher(kind, topic, QOS)
-        self.pubs[topic].publish(msg)
-
-    def wait_for(self, condition, timeout=60.0):
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            if condition():
-                return True
-            assert self.proc.poll() is None, f"track_node died:\n{self.output()}"
-            rclpy.spin_once(self.client, timeout_sec=0.05)
-        return False
-
-    def wait_ready(self, topic):
-        ok = self.wait_for(lambda: self.client.count_subscribers(f"wheel_1/{topic}") > 0
-                           and self.client.count_publishers("wheel_1/contact_force") > 0)
-        assert ok, self.output()
-        self.wait_for(lambda: False, 0.5)
-
-    def diagnostic(self, key):
-        for msg in reversed(self.diagnostics):
-            for kv in msg.status[0].values:
-                if kv.key == key:
-                    return kv.value
-        return None
-
-    def output(self):
-        self.log.flush()
-        self.log.seek(0)
-        return self.log.read()
-
-    def stop(self):
-        for sub in self.subs:
-            self.client.destroy_subscription(sub)
-        for pub in self.pubs.values():
-            self.client.destroy_publisher(pub)
-        if self.proc.poll() is None:
-            self.proc.terminate()
-            assert self.proc.wait(30) == 0, self.output()
-        self.log.close()
-
-
 @pytest.fixture
-def bogie(executable, client, tmp_path):
-    made = []
+def bogie(track_node):
+    """Start a two-wheel track_node (lockstep, preloaded) with each wheel's answers echoed."""
 
     def _make(**params):
-        made.append(Bogie(executable, client, tmp_path, **params))
-        return made[-1]
+        node = track_node({"green_matrix_file": params.pop("matrix"), "speed": 0.0, "dt": 0.0,
+                           "memory": 0.0, "wheel_offsets": "[0.0, 2.5]",
+                           "stepping_mode": "lockstep", "initial_state": "preloaded",
+                           "diagnostics_period": 0.2, **params})  # fmt: skip
+        node.forces = [node.echo(WrenchStamped, f"wheel_{i}/contact_force") for i in range(2)]
+        node.wheels = [node.echo(PointStamped, f"wheel_{i}/wheel_displacement") for i in range(2)]
+        return node
 
-    yield _make
-    for b in made:
-        b.stop()
-
-
-def _load(t, load):
-    msg = WrenchStamped()
-    msg.header.stamp = _stamp(t)
-    msg.wrench.force.z = -load
-    return msg
+    return _make
 
 
-def _point(t, x, z=0.0):
-    msg = PointStamped()
-    msg.header.stamp = _stamp(t)
-    msg.point.x, msg.point.z = x, z
-    return msg
+def _ready(node, topic):
+    node.wait_ready(f"wheel_1/{topic}", "wheel_1/contact_force", 60.0)
 
 
 def test_two_wheels_in_lockstep_equal_the_vehicle_stepper(bogie, vehicle):
@@ -170,7 +64,7 @@ def test_two_wheels_in_lockstep_equal_the_vehicle_stepper(bogie, vehicle):
     # stamped t, the trailing wheel first; a step runs only when all four have arrived.
     green, path = vehicle
     node = bogie(matrix=path, lockstep_trigger="both")
-    node.wait_ready("static_load_stamped")
+    _ready(node, "static_load_stamped")
     assert node.client.count_subscribers("static_load_stamped") == 0  # no unprefixed topics
     block, n_req, dt = 6, 15, CHEAP.dt
     p0 = MODEL.wheel.static_load
@@ -178,10 +72,11 @@ def test_two_wheels_in_lockstep_equal_the_vehicle_stepper(bogie, vehicle):
     for k in range(1, n_req + 1):
         t = k * block * dt
         for i in (1, 0):
-            node.publish(WrenchStamped, f"wheel_{i}/static_load_stamped", _load(t, loads[k - 1, i]))
+            load = node.load(t, loads[k - 1, i])
+            node.publish(WrenchStamped, f"wheel_{i}/static_load_stamped", load)
             node.wait_for(lambda: False, 0.01)  # the load is there first: not a step yet
             node.publish(PointStamped, f"wheel_{i}/wheel_position",
-                         _point(t, 24.0 * t - OFFSETS[i]))
+                         node.point(t, 24.0 * t - OFFSETS[i]))
     assert node.wait_for(lambda: min(map(len, node.forces)) >= n_req
                          and min(map(len, node.wheels)) >= n_req), node.output()
 
@@ -213,18 +108,18 @@ def test_a_missing_wheel_drops_its_step(bogie, vehicle):
     # from t = 0). Step 3: only wheel 1 sends; it waits lockstep_timeout, then is dropped.
     green, path = vehicle
     node = bogie(matrix=path, coupling="displacement", lockstep_timeout=0.5)
-    node.wait_ready("wheel_displacement")
+    _ready(node, "wheel_displacement")
     batch = VehicleStepper(green, MODEL.wheel, MODEL.contact, coupling="displacement",
                            initial="preloaded")
     z0 = batch.wheel_displacement
     dt = CHEAP.dt
-    node.publish(PointStamped, "wheel_0/wheel_displacement", _point(10 * dt, 0.0, -z0[0]))
+    node.publish(PointStamped, "wheel_0/wheel_displacement", node.point(10 * dt, 0.0, -z0[0]))
     node.wait_for(lambda: False, 0.3)
     assert not node.forces[0]  # incomplete: no answer
     target = z0 + [3e-6, -2e-6]
     for i in (0, 1):
         node.publish(PointStamped, f"wheel_{i}/wheel_displacement",
-                     _point(20 * dt, 0.0, -target[i]))
+                     node.point(20 * dt, 0.0, -target[i]))
     assert node.wait_for(lambda: len(node.forces[0]) >= 1 and len(node.forces[1]) >= 1)
     ramp = z0 + (target - z0) * (np.arange(1, 21) / 20)[:, None]
     out = batch.advance(wheel_displacement=ramp)
@@ -235,7 +130,7 @@ def test_a_missing_wheel_drops_its_step(bogie, vehicle):
     text = node.output()
     assert "step to t = 0.001 s dropped, no message from wheel_1: the step to t = 0.002 s" \
         " came first" in text, text
-    node.publish(PointStamped, "wheel_1/wheel_displacement", _point(30 * dt, 0.0, -target[1]))
+    node.publish(PointStamped, "wheel_1/wheel_displacement", node.point(30 * dt, 0.0, -target[1]))
     assert node.wait_for(lambda: "waited more than lockstep_timeout = 0.5 s" in node.output(),
                          30.0), node.output()
     assert "no message from wheel_0" in node.output()
@@ -256,22 +151,19 @@ def test_a_missing_wheel_drops_its_step(bogie, vehicle):
         ("[" + ", ".join(f"{a:.1f}" for a in range(17)) + "]", "at most 16 wheels"),
     ],
 )
-def test_hostile_wheel_offsets_are_one_line_and_exit_1(executable, vehicle, value, needle):
+def test_hostile_wheel_offsets_are_one_line_and_exit_1(run_track_node, vehicle, value, needle):
     _, path = vehicle
-    cmd = [str(executable), "--ros-args", "-p", f"green_matrix_file:={path}",
-           "-p", f"wheel_offsets:={value}"]
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    proc = run_track_node({"green_matrix_file": path, "wheel_offsets": value})
     assert proc.returncode == 1, proc.stderr
     assert proc.stderr.startswith("track_node: error: parameter wheel_offsets = "), proc.stderr
     assert needle in proc.stderr and proc.stderr.count("\n") == 1, proc.stderr
     assert "Traceback" not in proc.stderr + proc.stdout
 
 
-def test_a_single_wheel_matrix_file_is_refused_for_two_wheels(executable, vehicle):
+def test_a_single_wheel_matrix_file_is_refused_for_two_wheels(run_track_node, vehicle):
     _, path = vehicle
-    cmd = [str(executable), "--ros-args", "-p", f"green_matrix_file:={path.parent}/single.npz",
-           "-p", "wheel_offsets:=[0.0, 2.5]"]
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    proc = run_track_node({"green_matrix_file": path.parent / "single.npz",
+                           "wheel_offsets": "[0.0, 2.5]"})  # fmt: skip
     assert proc.returncode == 1 and "wheelrail precompute --wheels 0,2.5" in proc.stderr, \
         proc.stderr
     assert proc.stderr.count("\n") == 1
@@ -284,10 +176,8 @@ def test_a_lockstep_batch_carries_many_steps_in_one_message(bogie, vehicle):
 
     green, path = vehicle
     node = bogie(matrix=path, coupling="displacement")
-    node.wait_ready("wheel_displacement")
-    answers = []
-    node.subs.append(node.client.create_subscription(Float64MultiArray, "contact_force_batch",
-                                                     answers.append, QOS))  # fmt: skip
+    _ready(node, "wheel_displacement")
+    answers = node.echo(Float64MultiArray, "contact_force_batch")
     assert node.wait_for(lambda: node.client.count_subscribers("lockstep_batch") > 0)
     node.wait_for(lambda: False, 0.5)
     batch = VehicleStepper(green, MODEL.wheel, MODEL.contact, coupling="displacement",
