@@ -242,6 +242,21 @@ def test_config_yaml_lists_every_parameter_with_its_default():
         assert values[name] == default, name
 
 
+def test_the_installed_parameter_file_starts_the_node(start, matrix_file):
+    # config/track.yaml as `ros2 launch` passes it, with its empty support_defects list
+    # (rclpy types an empty list a byte array: it used to stop the node with a traceback).
+    from ament_index_python.packages import get_package_share_directory
+
+    config = Path(get_package_share_directory("wheelrail_ros")) / "config" / "track.yaml"
+    later = [a for k, v in _base(matrix_file, stepping_mode="lockstep").items()
+             for a in ("-p", f"{k}:={v}")]  # fmt: skip
+    node = start(extra=["--params-file", str(config), *later])
+    node.wait_ready()
+    _request(node, 0.001, 24 * 0.001)
+    assert node.wait_for(lambda: len(node.forces) >= 1, 30.0), node.output()
+    assert "Traceback" not in node.output()
+
+
 def test_launch_file_is_installed_and_starts_track_node():
     import ast
 

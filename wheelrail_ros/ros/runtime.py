@@ -118,7 +118,12 @@ def declare_parameters(node: Node, table: ParameterTable) -> dict[str, Any]:
     for name, (default, _text, _ro, spec) in table.items():
         if name in overrides:
             value = check_value(name, overrides[name].value, default, spec)
-            overrides[name] = Parameter(name, value=value)
+            if isinstance(value, list) and not value and default == []:
+                # `support_defects: []` (config/track.yaml, a launch): rclpy would type the
+                # empty list a byte array and refuse it; the parameter stays unset, i.e. [].
+                del overrides[name]
+            else:
+                overrides[name] = Parameter(name, value=value)
     unknown = sorted(set(overrides) - set(table) - _BUILTIN)
     if unknown:
         node.get_logger().warning(
