@@ -52,6 +52,7 @@ from .excitation import (
 from .green_matrix import GreenMatrix, GreenMatrixSettings
 from .parameters import Contact, Wheel, parameter_hash
 from .roughness import band_limit
+from .spectrum import force_spectrum  # noqa: F401 - part of this module's API
 from .stepper import Stepper
 
 Real = npt.NDArray[np.float64]
@@ -389,30 +390,6 @@ class SimulationResult:
             raise ValueError(f"{path}: not a wheelrail_ros simulation file of version 1")
         settings = {name: meta[name] for name in _SETTINGS}
         return cls(**arrays, **settings, green=GreenMatrixSettings(**meta["green"]))
-
-
-def force_spectrum(
-    result: SimulationResult, window: tuple[float, float] | None = None
-) -> tuple[Real, Real]:
-    """One-sided amplitude spectrum of P - mean over the window (the paper's Fig. 22).
-
-    With N samples in the window, bin k is at ``k / (N dt)`` Hz and its
-    amplitude is ``2 |X_k| / N`` (``|X_k| / N`` at 0 and Nyquist), so a force
-    ``A cos(2 pi f t)`` with f on a bin gives amplitude A. Over a whole number
-    of bays (the automatic window) the sleeper-passing harmonics ``k V / d``
-    fall on bins and a periodic steady state has no leakage.
-
-    Returns
-    -------
-    (frequency_hz, amplitude_n) : ndarray, ndarray
-        Bins 0 .. N/2 (bin 0 is 0: the mean is removed).
-    """
-    sl, _, _ = result.window_slice(window)
-    p = result.force_n[sl]
-    n = p.size
-    spec = np.abs(np.fft.rfft(p - p.mean())) / n
-    spec[1 : (n + 1) // 2] *= 2.0  # every bin but 0 and (for even n) Nyquist
-    return np.fft.rfftfreq(n, result.dt_s), spec
 
 
 def describe(excitation: Excitation) -> str:
