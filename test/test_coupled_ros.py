@@ -343,45 +343,74 @@ def _load_launch(name, monkeypatch):
     return module, module.generate_launch_description().args[0]
 
 
-def test_track_launch_declares_a_described_argument_per_launch_parameter(monkeypatch):
-    # 2. Every parameter a user sets at launch is an argument with a description, and only
-    # the arguments given override the parameter file.
-    from wheelrail_ros.ros.track_node import PARAMETERS
-
-    module, actions = _load_launch("track.launch.py", monkeypatch)
-    declared = {a.args[0]: a.kwargs for a in actions if a.kind == "DeclareLaunchArgument"}
-    for name in ("stepping_mode", "coupling", "speed", "static_load", "green_matrix_file",
-                 "irregularity_profile", "namespace", "node_name", "params_file",
-                 "use_sim_time"):
-        assert declared[name].get("description"), name
-    assert set(module.PARAMETER_ARGUMENTS) <= set(PARAMETERS)
-
-    given = {"stepping_mode": "lockstep", "coupling": "displacement", "static_load": "100000",
-             "use_sim_time": "false"}
-
+def _given(module, given):
+    """Make the launch file's LaunchConfiguration perform to ``given`` (else empty)."""
     import types
 
     def configuration(name):
-        return types.SimpleNamespace(perform=lambda context: given.get(name, ""))
+        return types.SimpleNamespace(name=name, perform=lambda context: given.get(name, ""))
 
     module.LaunchConfiguration = configuration
+
+
+def test_track_launch_declares_a_described_argument_per_launch_parameter(monkeypatch):
+    # 2. Every parameter a user sets at launch is an argument described as the node's
+    # parameter (one table: track_parameters.PARAMETERS), and only the arguments given
+    # override the parameter file.
+    from wheelrail_ros.ros.launch_arguments import TRACK_ARGUMENTS
+    from wheelrail_ros.ros.track_parameters import PARAMETERS
+
+    module, actions = _load_launch("track.launch.py", monkeypatch)
+    declared = {a.args[0]: a.kwargs for a in actions if a.kind == "DeclareLaunchArgument"}
+    for name in ("namespace", "node_name", "params_file", "use_sim_time"):
+        assert declared[name].get("description"), name
+    newer = {"speed_min", "speed_max", "support_defects", "defect_zone", "wheel_offsets"}
+    assert newer <= set(TRACK_ARGUMENTS) and set(module.PARAMETER_ARGUMENTS) == set(TRACK_ARGUMENTS)
+    for name in TRACK_ARGUMENTS:
+        default, text, _, _ = PARAMETERS[name]
+        assert declared[name]["default_value"] == "", name  # empty: params_file's value
+        assert text in declared[name]["description"], name
+    assert "node default 9.0" in declared["defect_zone"]["description"]
+    assert "node default []" in declared["support_defects"]["description"]
+
+    given = {"stepping_mode": "lockstep", "coupling": "displacement", "static_load": "100000",
+             "use_sim_time": "false", "wheel_offsets": "[0.0, 2.5]", "speed_min": "20",
+             "speed_max": "30.0", "support_defects": '["0.6:voided", "1.2:gap=2e-4"]',
+             "defect_zone": "7.5", "green_matrix_file": "123"}  # fmt: skip
+    _given(module, given)
     (node,) = module._track_node(object())
     overrides = node.kwargs["parameters"][1]
     assert overrides == {"stepping_mode": "lockstep", "coupling": "displacement",
-                         "static_load": 100000, "use_sim_time": False}
+                         "static_load": 100000, "use_sim_time": False,
+                         "wheel_offsets": [0.0, 2.5], "speed_min": 20, "speed_max": 30.0,
+                         "support_defects": ["0.6:voided", "1.2:gap=2e-4"],
+                         "defect_zone": 7.5, "green_matrix_file": "123"}  # fmt: skip
     assert node.kwargs["executable"] == "track_node"
 
 
 def test_coupled_launch_ends_when_either_node_exits_and_describes_arguments(monkeypatch):
-    _, actions = _load_launch("coupled.launch.py", monkeypatch)
+    from wheelrail_ros.ros.launch_arguments import TRACK_ARGUMENTS
+
+    module, actions = _load_launch("coupled.launch.py", monkeypatch)
     declared = [a for a in actions if a.kind == "DeclareLaunchArgument"]
+    track = set(TRACK_ARGUMENTS) - {"stepping_mode", "coupling"}
     assert {a.args[0] for a in declared} == {"coupling", "communication_step", "duration",
-                                             "output_file"}
+                                             "output_file", "vehicle_file"} | track
     assert all(a.kwargs.get("description") for a in declared)
     assert "relative to the directory" in next(
         a.kwargs["description"] for a in declared if a.args[0] == "output_file")
-    nodes = [a for a in actions if a.kind == "Node"]
-    handlers = [a.args[0] for a in actions if a.kind == "RegisterEventHandler"]
+    (opaque,) = [a for a in actions if a.kind == "OpaqueFunction"]
+    _given(module, {"coupling": "wheel", "vehicle_file": "bogie",
+                    "wheel_offsets": "[0.0, 2.5]", "support_defects": '["0.6:voided"]'})
+    made = opaque.kwargs["function"](object())
+    nodes = [a for a in made if a.kind == "Node"]
+    by_name = {n.kwargs["executable"]: n for n in nodes}
+    assert by_name["track_node"].kwargs["parameters"][1] == {
+        "wheel_offsets": [0.0, 2.5], "support_defects": ["0.6:voided"],
+        "stepping_mode": "lockstep", "coupling": "wheel"}  # fmt: skip
+    (vehicle,) = by_name["vehicle_node"].kwargs["parameters"]
+    assert vehicle["vehicle_file"] == "bogie" and vehicle["coupling"].name == "coupling"
+    handlers = [a.args[0] for a in made if a.kind == "RegisterEventHandler"]
     targets = {id(h.kwargs["target_action"]) for h in handlers
                if h.kind == "OnProcessExit" and h.kwargs["on_exit"][0].kind == "Shutdown"}
     assert targets == {id(n) for n in nodes} and len(nodes) == 2
