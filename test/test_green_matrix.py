@@ -474,6 +474,9 @@ def test_cache_computes_once_then_reuses(track, monkeypatch, tmp_path):
 
 def test_cache_recomputes_a_corrupt_file(track, tmp_path):
     first, path = gm.cached_green_matrix(track, CHEAP, cache_dir=tmp_path)
+    # The matrix maps its file (as a loaded one does): copy it before cutting the file.
+    want = np.array(first.rail)
+    del first
     data = path.read_bytes()
     path.write_bytes(data[: len(data) // 3])
     calls = []
@@ -481,7 +484,7 @@ def test_cache_recomputes_a_corrupt_file(track, tmp_path):
         track, CHEAP, cache_dir=tmp_path, progress=lambda s, f: calls.append(s)
     )
     assert path2 == path and calls  # recomputed
-    np.testing.assert_array_equal(again.rail, first.rail)
+    np.testing.assert_array_equal(again.rail, want)
     gm.load_green_matrix(path, track, CHEAP)  # and the file is whole again
     assert os.path.getsize(path) == len(data)
 
@@ -539,3 +542,32 @@ def test_cross_matrices_in_v2_equal_the_v1_vehicle_file(track, cheap, tmp_path):
     _forge(v2, tmp_path / "forged.wrgm", edit)
     with pytest.raises(gm.GreenMatrixFileError, match="wheel offsets do not match their hash"):
         vg.load_vehicle_green(tmp_path / "forged.wrgm")
+
+
+def test_cached_matrix_is_written_in_place_as_save_writes_it(track, cheap, tmp_path):
+    # cached_green_matrix assembles into the mapped file (matrix_file.create_v2): the same
+    # bytes as GreenMatrix.save of the matrix, read-only like a loaded one, verified once.
+    matrix, path = gm.cached_green_matrix(track, CHEAP, cache_dir=tmp_path)
+    assert not matrix.rail.flags.writeable and not matrix.sleeper.flags.writeable
+    np.testing.assert_array_equal(matrix.rail, cheap.rail)
+    np.testing.assert_array_equal(matrix.sleeper, cheap.sleeper)
+    saved = tmp_path / "saved.wrgm"
+    matrix.save(saved)
+    assert path.read_bytes() == saved.read_bytes()
+    assert sorted(p.name for p in tmp_path.iterdir() if p.suffix == ".tmp") == []
+
+
+def test_in_place_writer_leaves_nothing_on_error(tmp_path):
+    path = tmp_path / "m.wrgm"
+    with pytest.raises(RuntimeError, match="boom"), mf.create_v2(
+        path, {"format": "x", "version": 2}, {"a": ((3, 4), np.float64)}
+    ) as arrays:  # fmt: skip
+        arrays["a"][:] = 1.0
+        raise RuntimeError("boom")
+    assert list(tmp_path.iterdir()) == []
+    with mf.create_v2(path, {"format": "x", "version": 2}, {"a": ((3, 4), "<i4")}) as arrays:
+        arrays["a"][:] = np.arange(12).reshape(3, 4)
+    meta, read = mf.read_v2(path, what="test file", format_name="x", versions=(2,),
+                            recompute="")  # fmt: skip
+    np.testing.assert_array_equal(read["a"], np.arange(12).reshape(3, 4))
+    assert mf.read_header(path) == meta

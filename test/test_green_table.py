@@ -223,3 +223,43 @@ def test_matrix_from_mapped_table_equals_computed_bit_for_bit(track, table, tmp_
     if kernels.HAVE_NUMBA:  # one signature per kernel: the mapped table compiled nothing new
         assert len(kernels._rail_rows.signatures) == 1
         assert len(kernels._sleeper_rows.signatures) == 1
+
+
+def test_new_dt_resampled_from_a_cached_table(track, tmp_path, monkeypatch):
+    # A table at a new dt is resampled (20-point Lagrange in t) from the cached one at
+    # another dt: the same band-limited functions, to round-off of the Filon rule.
+    fine = {**CHEAP, "dt": 5e-5}  # fmax dt = 0.05: fine enough to resample
+    gt.green_table(track, reach=0.6, cache_dir=tmp_path, **fine)
+    calls = []
+    real = gt._to_table
+    monkeypatch.setattr(gt, "_to_table", lambda *a, **k: calls.append(1) or real(*a, **k))
+    new = {**fine, "dt": 4e-5, "memory": 0.02}
+    got = gt.green_table(track, reach=0.6, cache_dir=tmp_path, **new)
+    assert calls == []  # not transformed: resampled
+    ref = gt.compute_green_table(track, reach=1.2, **new)
+    peak = np.abs(ref.rail_nodes).max()
+    assert np.abs(got.rail_nodes - ref.rail_nodes).max() < 1e-12 * peak
+    assert np.abs(got.sleeper_nodes - ref.sleeper_nodes).max() < 1e-12 * peak
+    # The reloaded file is the same; a matrix at the new dt is within round-off too.
+    again = gt.green_table(track, reach=0.6, cache_dir=tmp_path, **new)
+    np.testing.assert_array_equal(again.rail_nodes, got.rail_nodes)
+    settings = gm.GreenMatrixSettings(speed=15.0, **{**new, "memory": 0.01})
+    a = gm.compute_green_matrix(track, settings, table=got)
+    b = gm.compute_green_matrix(track, settings)
+    assert np.abs(a.rail - b.rail).max() < 1e-12 * np.abs(b.rail).max()
+
+
+def test_resampling_refused_or_checked(track, tmp_path, monkeypatch):
+    # The cached table at 1e-4 s (fmax dt = 0.1) is too coarse to resample: transformed.
+    gt.green_table(track, reach=0.6, cache_dir=tmp_path, **CHEAP)
+    calls = []
+    real = gt._to_table
+    monkeypatch.setattr(gt, "_to_table", lambda *a, **k: calls.append(1) or real(*a, **k))
+    gt.green_table(track, reach=0.6, cache_dir=tmp_path, **{**CHEAP, "dt": 5e-5})
+    assert calls == [1]
+    # Resampling that fails its check against the Filon rule falls back to it.
+    monkeypatch.setattr(gt.time_table, "POINTS", 4)  # far too few samples
+    t = gt.green_table(track, reach=0.6, cache_dir=tmp_path, **{**CHEAP, "dt": 4e-5})
+    assert calls == [1, 1]
+    ref = gt.compute_green_table(track, reach=1.2, **{**CHEAP, "dt": 4e-5})
+    assert np.abs(t.rail_nodes - ref.rail_nodes).max() < 1e-13 * np.abs(ref.rail_nodes).max()

@@ -345,8 +345,10 @@ def _sleeper_rows(table, nodes, weights, d, positions, offset, step, grid, out):
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def _filon_rows(omega, t, coef, n_fft, cos_table, sin_table, sub, upper, inv_diag, z, scale, out):  # noqa: ANN001, ANN202, E501
+def _filon_rows(omega, t, lags, coef, n_fft, cos_table, sin_table, sub, upper, inv_diag, z, scale, out):  # noqa: ANN001, ANN202, E501
     """Rows ``out[m]`` of the Filon matrix (:func:`~wheelrail_ros.model.impulse.filon_matrix`).
+
+    Row m is lag ``lags[m]``, at ``t[m] = lags[m] dt``.
 
     Per lag m: the real knot weights ``wf`` and curvature weights ``wm`` (``coef[m]``
     holds ``a0, a1, b0, b1``, real and imaginary; the phase ``omega_k t_m`` is
@@ -364,7 +366,7 @@ def _filon_rows(omega, t, coef, n_fft, cos_table, sin_table, sub, upper, inv_dia
         wm = np.zeros(n)
         for k in range(n):
             wf[k] = 0.0
-        step = m % n_fft if n_fft > 0 else 0
+        step = lags[m] % n_fft if n_fft > 0 else 0  # t[m] = lags[m] dt
         j = 0
         for k in range(n - 1):
             if n_fft > 0:
@@ -399,3 +401,23 @@ def _filon_rows(omega, t, coef, n_fft, cos_table, sin_table, sub, upper, inv_dia
             wf[i + 1] += v
         for k in range(n):
             wf[k] *= two_pi
+
+
+@njit(cache=True, nogil=True, parallel=True, fastmath=_FAST)
+def _resample_lags(src, start, weights, out):  # noqa: ANN001, ANN202
+    """``out[p, m] = sum_j weights[m, j] src[p, |start[m] + j|]`` (g is even in t).
+
+    :func:`~wheelrail_ros.model.time_table.resample`: lags m < len(start) of the
+    table at a new dt from a cached one, each entry row (the node pairs) contiguous.
+    """
+    n_pairs, _, width = src.shape
+    for m in prange(start.size):
+        for p in range(n_pairs):
+            dst = out[p, m]
+            for c in range(width):
+                dst[c] = 0.0
+            for j in range(weights.shape[1]):
+                w = weights[m, j]
+                row = src[p, abs(start[m] + j)]
+                for c in range(width):
+                    dst[c] += w * row[c]

@@ -223,7 +223,8 @@ def atomic_write(path: str | Path, durable: bool = True) -> Iterator[IO[bytes]]:
     tmp = _temporary_name(path)
     umask = os.umask(0)
     os.umask(umask)
-    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666 & ~umask)
+    # Read and write: a writer may map the file (matrix_file.create_v2).
+    fd = os.open(tmp, os.O_RDWR | os.O_CREAT | os.O_EXCL, 0o666 & ~umask)
     try:
         with os.fdopen(fd, "wb") as fh:
             yield fh

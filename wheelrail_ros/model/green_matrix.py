@@ -359,6 +359,7 @@ def compute_green_matrix(
     settings: GreenMatrixSettings | None = None,
     progress: Progress | None = None,
     table: GreenTable | None = None,
+    out: tuple[Real, Real] | None = None,
 ) -> GreenMatrix:
     """Compute the rail and sleeper Green matrices of section 4.
 
@@ -374,6 +375,9 @@ def compute_green_matrix(
     table : GreenTable, optional
         The track's Green-function table for these dt, band and nodes, with a
         memory and reach at least the matrix's (else it is computed).
+    out : (ndarray, ndarray), optional
+        Where to write the rail and sleeper matrices (C-contiguous float64 of shape
+        ``(N_g, N_t)``, e.g. the arrays of a file being written in place).
 
     Returns
     -------
@@ -403,9 +407,10 @@ def compute_green_matrix(
         raise ValueError(f"the Green table's memory {table.memory:g} s is below {s.memory:g} s")
     positions = np.arange(n_g) * (s.speed * s.dt)
     report("rail", 0.8)
-    rail = table.rail_matrix(positions, 0.0, s.speed, n_t)
+    rail_out, sleeper_out = (None, None) if out is None else out
+    rail = table.rail_matrix(positions, 0.0, s.speed, n_t, out=rail_out)
     report("sleeper", 0.9)
-    sleeper = table.sleeper_matrix(positions, 0.0, s.speed, n_t)
+    sleeper = table.sleeper_matrix(positions, 0.0, s.speed, n_t, out=sleeper_out)
     report("done", 1.0)
     return GreenMatrix(track, settings, rail, sleeper)
 
@@ -457,13 +462,19 @@ def cached_green_matrix(
             track, s.dt, s.memory, s.fmax_hz, s.df_hz, s.nodes, s.speed * s.memory,
             path.parent, progress,
         )  # fmt: skip
-        return compute_green_matrix(track, settings, progress, table=table)
+        # Assembled straight into the mapped file (no copy, no second 2 x N_g x N_t in
+        # memory); the matrix returned is the file's read-only contents, as a load gives.
+        shape = s.shape(track.sleeper.spacing)
+        specs = {"rail": (shape, np.float64), "sleeper": (shape, np.float64)}
+        with matrix_file.create_v2(path, _metadata(track, s, shape), specs) as arrays:
+            return compute_green_matrix(track, settings, progress, table=table,
+                                        out=(arrays["rail"], arrays["sleeper"]))  # fmt: skip
 
     matrix, _ = cache.load_or_compute(
         path,
         load=lambda p: load_green_matrix(p, track, settings),
         compute=compute,
-        save=lambda m, p: m.save(p),
+        save=lambda m, p: None,  # compute wrote the file
         load_errors=(GreenMatrixFileError,),
         what="green matrix",
     )

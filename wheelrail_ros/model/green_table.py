@@ -66,7 +66,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from . import cache, matrix_file
+from . import cache, matrix_file, time_table
 from .impulse import filon_matrix, frequency_grid
 from .parameters import Track, parameter_hash, to_dict
 
@@ -289,7 +289,7 @@ class GreenTable:
 
     def _rows(
         self, kernel: Callable, table: Real, positions: npt.ArrayLike, source_offset: float,
-        speed: float, n_lags: int | None,
+        speed: float, n_lags: int | None, out: Real | None = None,
     ) -> Real:  # fmt: skip
         positions = np.ascontiguousarray(np.atleast_1d(positions), dtype=float)
         if positions.ndim != 1 or not np.all(np.isfinite(positions)):
@@ -300,7 +300,12 @@ class GreenTable:
         n_lags = self.n_lags if n_lags is None else int(n_lags)
         if not 1 <= n_lags <= self.n_lags:
             raise ValueError(f"n_lags must be in 1 .. {self.n_lags}, got {n_lags}")
-        out = np.empty((positions.size, n_lags))
+        shape = (positions.size, n_lags)
+        if out is None:
+            out = np.empty(shape)
+        elif (out.shape != shape or out.dtype != np.float64 or not out.flags.c_contiguous
+              or not out.flags.writeable):  # fmt: skip
+            raise ValueError(f"out must be a writeable C-contiguous float64 array of shape {shape}")
         nodes, weights = self._setup()
         step = float(speed) * self.dt
         args = (table, nodes, weights, self.spacing, positions, float(source_offset), step)
@@ -317,17 +322,21 @@ class GreenTable:
         source_offset: float = 0.0,
         speed: float = 0.0,
         n_lags: int | None = None,
+        out: Real | None = None,
     ) -> Real:
         """Rows ``[r, m] = g_w(x_r, x_r - source_offset - speed m dt, m dt)``, m/(N s).
 
         ``positions`` x_r (m); the source moves at ``speed`` (m/s), ``source_offset``
         (m) behind the response point at lag 0. ``source_offset = 0`` gives the rows
         of a Green matrix (eq. (31)), a wheel spacing the cross matrix of two
-        wheels (negative: the source ahead). Shape (len(positions), n_lags).
+        wheels (negative: the source ahead). Shape (len(positions), n_lags); written
+        into ``out`` (C-contiguous float64 of that shape, e.g. a mapped file) if given.
         """
         from ._green_kernels import _rail_rows
 
-        return self._rows(_rail_rows, self.rail_nodes, positions, source_offset, speed, n_lags)
+        return self._rows(
+            _rail_rows, self.rail_nodes, positions, source_offset, speed, n_lags, out
+        )
 
     def sleeper_matrix(
         self,
@@ -335,12 +344,13 @@ class GreenTable:
         source_offset: float = 0.0,
         speed: float = 0.0,
         n_lags: int | None = None,
+        out: Real | None = None,
     ) -> Real:
         """:meth:`rail_matrix` for the sleeper nearest each position (ties: the one ahead)."""
         from ._green_kernels import _sleeper_rows
 
         return self._rows(
-            _sleeper_rows, self.sleeper_nodes, positions, source_offset, speed, n_lags
+            _sleeper_rows, self.sleeper_nodes, positions, source_offset, speed, n_lags, out
         )
 
 
@@ -371,49 +381,22 @@ def _n_lags(memory: float, dt: float) -> int:
 def _to_table(
     track: Track, dt: float, n_lags: int, fmax_hz: float, df_hz: float, nodes: int,
     rail_f: Real, sleeper_f: Real, progress: Progress | None, first_pair: int = 0,
+    out: dict[str, Real] | None = None,
 ) -> GreenTable:  # fmt: skip
-    """Transform the receptances of bay pairs ``first_pair ..`` to the time table: one product.
+    """Transform the receptances of bay pairs ``first_pair ..`` to the time table.
 
-    A square bay pair's table is persymmetric, ``g(x_a, x_b - p d) = g(x_{n-1-b},
-    x_{n-1-a} - p d)`` (the mirror about a sleeper, then reciprocity; the nodes are
-    symmetric in the bay), so only its n (n + 1) / 2 entries with ``a + b <= n - 1``
-    are transformed and the others copied: 1032 rows instead of 1632 at the defaults.
+    :func:`~wheelrail_ros.model.time_table.transform`; ``out`` (``rail``, ``sleeper``):
+    where to write it (e.g. a file being written in place), else new arrays.
     """
+    if out is None:
+        out = {"rail": np.empty((rail_f.shape[0], n_lags, nodes, nodes)),
+               "sleeper": np.empty((sleeper_f.shape[0], n_lags, nodes))}  # fmt: skip
     report = progress or (lambda stage, fraction: None)
-    f = frequency_grid(fmax_hz, df_hz)
     report("time transform", 0.0)
-    weights = filon_matrix(f, dt, n_lags)  # (n_lags, nf): the transform is one product
-    nn = nodes * nodes
-    a, b = np.divmod(np.arange(nn), nodes)
-    mirror = a + b > nodes - 1
-    unique = np.flatnonzero(~mirror)
-    column = np.searchsorted(unique, np.where(mirror, (nodes - 1 - b) * nodes + nodes - 1 - a,
-                                              np.arange(nn)))  # fmt: skip
-    n_pairs = rail_f.shape[0]
-    flat = rail_f.reshape(n_pairs, nn, -1)
-    blocks, gather, start = [], [], 0
-    for p in range(n_pairs):
-        if first_pair + p == 0:  # the triangle nodes of bay pair 0: no such symmetry
-            blocks.append(flat[p])
-            gather.append(start + np.arange(nn))
-        else:
-            blocks.append(flat[p, unique])
-            gather.append(start + column)
-        start += blocks[-1].shape[0]
-    blocks.append(sleeper_f.reshape(-1, sleeper_f.shape[-1]))
-    rows = np.concatenate(blocks)  # (node pairs, nf)
-    report("time transform", 0.2)
-    product = weights @ rows.T  # (n_lags, node pairs)
-    del weights, rows
-    report("time transform", 0.8)
-    rail = np.empty((n_pairs, n_lags, nodes, nodes))
-    for p in range(n_pairs):
-        np.take(product, gather[p], axis=1, out=rail[p].reshape(n_lags, nn))
-    sleeper = np.empty((sleeper_f.shape[0], n_lags, nodes))
-    for q in range(sleeper_f.shape[0]):
-        sleeper[q] = product[:, start + q * nodes : start + (q + 1) * nodes]
-    report("time transform", 1.0)
-    return GreenTable(track, float(dt), float(fmax_hz), float(df_hz), int(nodes), rail, sleeper)
+    time_table.transform(dt, n_lags, fmax_hz, df_hz, rail_f, sleeper_f, out, first_pair,
+                         progress=progress)  # fmt: skip
+    return GreenTable(track, float(dt), float(fmax_hz), float(df_hz), int(nodes), out["rail"],
+                      out["sleeper"])  # fmt: skip
 
 
 # --------------------------------------------------------------------- cache
@@ -506,15 +489,28 @@ def green_table(
         _save(path_r, meta_r, {"rail": rail_f, "sleeper": sleeper_f})
     else:
         rail_f, sleeper_f = rec["rail"][: last + 1], rec["sleeper"][: last + 1]
-    done = 0 if cached is None else cached["rail"].shape[0]
+    if cached is None:  # made straight into the mapped file (no copy)
+        n = int(nodes)
+        specs = {"rail": ((last + 1, n_lags, n, n), np.float64),
+                 "sleeper": ((last + 1, n_lags, n), np.float64)}  # fmt: skip
+        finer = time_table.finer_table(directory, meta_t, last + 1, n_lags)
+        source = None if finer is None else _load(finer[1], finer[2], ("rail", "sleeper"))
+        with matrix_file.create_v2(path_t, meta_t, specs) as arrays:
+            if source is None or not time_table.resample(
+                source, finer[0], dt, n_lags, fmax_hz, df_hz, rail_f, sleeper_f, arrays, progress
+            ):  # fmt: skip
+                _to_table(track, dt, n_lags, fmax_hz, df_hz, nodes, rail_f, sleeper_f,
+                          progress, out=arrays)  # fmt: skip
+        return GreenTable(track, float(dt), float(fmax_hz), float(df_hz), int(nodes),
+                          arrays["rail"], arrays["sleeper"])  # fmt: skip
+    done = cached["rail"].shape[0]
     part = _to_table(track, dt, n_lags, fmax_hz, df_hz, nodes, rail_f[done:], sleeper_f[done:],
                      progress, first_pair=done)  # fmt: skip
-    if cached is not None:
-        part = dataclasses.replace(
-            part,
-            rail_nodes=np.concatenate([cached["rail"], part.rail_nodes]),
-            sleeper_nodes=np.concatenate([cached["sleeper"], part.sleeper_nodes]),
-        )
+    part = dataclasses.replace(
+        part,
+        rail_nodes=np.concatenate([cached["rail"], part.rail_nodes]),
+        sleeper_nodes=np.concatenate([cached["sleeper"], part.sleeper_nodes]),
+    )
     _save(path_t, meta_t, {"rail": part.rail_nodes, "sleeper": part.sleeper_nodes})
     return part
 

@@ -16,6 +16,7 @@ imaginary part, ``-(2/pi) int Im alpha sin(omega t) d omega``, gives the same
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -98,7 +99,7 @@ def filon_weights(
     return wf, wm
 
 
-def filon_matrix(frequency_hz: Real, dt: float, n_lags: int) -> Real:
+def filon_matrix(frequency_hz: Real, dt: float, n_lags: int, first: int = 0) -> Real:
     """Return the cosine Filon rule of :func:`inverse_fourier_cosine` at ``t_m = m dt``.
 
     ``inverse_fourier_cosine(f, values, t)[m] == filon_matrix(f, dt, n_lags)[m] @ values``
@@ -108,9 +109,11 @@ def filon_matrix(frequency_hz: Real, dt: float, n_lags: int) -> Real:
     receptances is then a single matrix product. When ``N = 1 / (df dt)`` is a whole
     number the phases ``omega_k t_m = 2 pi (k m mod N) / N`` are reduced exactly.
 
+    ``first`` > 0 gives the rows of lags ``first .. n_lags - 1`` only (a block).
+
     Returns
     -------
-    ndarray, shape (n_lags, nf)
+    ndarray, shape (n_lags - first, nf)
         Weights in rad/s: ``values`` in m/N give m/(N s).
     """
     from ._green_kernels import _filon_rows
@@ -118,7 +121,8 @@ def filon_matrix(frequency_hz: Real, dt: float, n_lags: int) -> Real:
     omega = 2.0 * np.pi * np.asarray(frequency_hz, dtype=float)
     n = omega.size
     h = omega[1] - omega[0]
-    t = np.arange(n_lags) * dt
+    lags = np.arange(first, n_lags)
+    t = lags * dt
     phi = _moments(t * h)
     a0, a1 = h * (phi[0] - phi[1]), h * phi[1]
     b0 = h**3 / 6.0 * (-2.0 * phi[1] + 3.0 * phi[2] - phi[3])
@@ -129,12 +133,13 @@ def filon_matrix(frequency_hz: Real, dt: float, n_lags: int) -> Real:
     n_fft = round(n_fft) if whole else 0
     angle = 2.0 * np.pi * np.arange(max(n_fft, 1)) / max(n_fft, 1)
     sub, upper, inv_diag, z = _spline_system(n)
-    out = np.empty((n_lags, n))
-    _filon_rows(omega, t, np.ascontiguousarray(coef), n_fft, np.cos(angle), np.sin(angle),
+    out = np.empty((t.size, n))
+    _filon_rows(omega, t, lags, np.ascontiguousarray(coef), n_fft, np.cos(angle), np.sin(angle),
                 sub, upper, inv_diag, z, 6.0 / h**2, out)  # fmt: skip
     return out
 
 
+@functools.lru_cache(maxsize=4)  # one per grid size; filon_matrix runs per block of lags
 def _spline_system(n: int) -> tuple[Real, Real, Real, Real]:
     """Factors of ``A^T`` for the knot second derivatives ``A M = (6/h^2) D f``.
 
@@ -164,6 +169,8 @@ def _spline_system(n: int) -> tuple[Real, Real, Real, Real]:
         z[i] = (z[i] - sub[i] * z[i - 1]) * inv_diag[i]
     for i in range(n - 2, -1, -1):
         z[i] -= upper[i] * z[i + 1]
+    for a in (sub, upper, inv_diag, z):
+        a.flags.writeable = False  # shared by every call (cached)
     return sub, upper, inv_diag, z
 
 

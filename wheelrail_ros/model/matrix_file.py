@@ -40,7 +40,7 @@ import mmap
 import os
 import struct
 import zipfile
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -99,6 +99,41 @@ def _aligned(n: int) -> int:
     return -(-n // ALIGN) * ALIGN
 
 
+def _layout(
+    meta: Mapping[str, Any], specs: Mapping[str, tuple[np.dtype, tuple[int, ...]]], checksum: str
+) -> tuple[bytes, int, dict[str, dict[str, Any]]]:
+    """(header text, start of the arrays, layout) for ``specs`` (name -> (dtype, shape))."""
+    layout: dict[str, dict[str, Any]] = {}
+    header = dict(meta, content_sha256=checksum)
+    # The header's length decides where the arrays start: lay out until it is stable.
+    start = ALIGN
+    while True:
+        offset = start
+        for name in sorted(specs):
+            dtype, shape = specs[name]
+            nbytes = int(np.prod(shape, dtype=np.int64)) * dtype.itemsize
+            layout[name] = {"dtype": dtype.str, "shape": list(shape), "offset": offset,
+                            "nbytes": nbytes}  # fmt: skip
+            offset = _aligned(offset + nbytes)
+        header.update(arrays=layout, file_size=offset)
+        text = json.dumps(header, sort_keys=True).encode()
+        need = _aligned(_PREFIX.size + len(text))
+        if need <= start:
+            return text, start, layout
+        start = need
+
+
+def _prefix(text: bytes) -> bytes:
+    return _PREFIX.pack(MAGIC, len(text), hashlib.sha256(text).digest())
+
+
+def _dtype(name: str, dtype: npt.DTypeLike) -> np.dtype:
+    dtype = np.dtype(dtype)
+    if dtype.kind not in "fiuc":
+        raise TypeError(f"array {name!r}: numeric dtype needed, got {dtype}")
+    return dtype.newbyteorder("<")
+
+
 def write_v2(path: str | Path, meta: Mapping[str, Any], arrays: Mapping[str, Array]) -> None:
     """Write a v2 container atomically (:func:`~wheelrail_ros.model.cache.atomic_write`).
 
@@ -115,30 +150,12 @@ def write_v2(path: str | Path, meta: Mapping[str, Any], arrays: Mapping[str, Arr
     data = {}
     for name, a in arrays.items():
         a = np.ascontiguousarray(a)
-        if a.dtype.kind not in "fiuc":
-            raise TypeError(f"array {name!r}: numeric dtype needed, got {a.dtype}")
-        data[name] = a.astype(a.dtype.newbyteorder("<"), copy=False)
-    layout: dict[str, dict[str, Any]] = {}
-    header = dict(meta, content_sha256=content_sha256(data))
-    # The header's length decides where the arrays start: lay out until it is stable.
-    start = ALIGN
-    while True:
-        offset = start
-        for name in sorted(data):
-            a = data[name]
-            layout[name] = {"dtype": a.dtype.str, "shape": list(a.shape), "offset": offset,
-                            "nbytes": int(a.nbytes)}  # fmt: skip
-            offset = _aligned(offset + a.nbytes)
-        header.update(arrays=layout, file_size=offset)
-        text = json.dumps(header, sort_keys=True).encode()
-        need = _aligned(_PREFIX.size + len(text))
-        if need <= start:
-            break
-        start = need
-    prefix = _PREFIX.pack(MAGIC, len(text), hashlib.sha256(text).digest())
+        data[name] = a.astype(_dtype(name, a.dtype), copy=False)
+    checksum = content_sha256(data)
+    text, start, _ = _layout(meta, {k: (a.dtype, a.shape) for k, a in data.items()}, checksum)
     path = Path(path)
     with cache.atomic_write(path) as fh:
-        fh.write(prefix)
+        fh.write(_prefix(text))
         fh.write(text)
         fh.write(b"\0" * (start - _PREFIX.size - len(text)))
         position = start
@@ -152,10 +169,73 @@ def write_v2(path: str | Path, meta: Mapping[str, Any], arrays: Mapping[str, Arr
     # The checksum was just computed from these bytes: record it, so that the first
     # load does not read the whole file again to verify it.
     with contextlib.suppress(OSError):
-        _record_verified(path, os.stat(path), header["content_sha256"])
+        _record_verified(path, os.stat(path), checksum)
+
+
+@contextlib.contextmanager
+def create_v2(
+    path: str | Path,
+    meta: Mapping[str, Any],
+    specs: Mapping[str, tuple[tuple[int, ...], npt.DTypeLike]],
+) -> Iterator[dict[str, Array]]:
+    """Write a v2 container whose arrays are filled in place, on the mapped file.
+
+    The same file as :func:`write_v2` of the filled arrays, without holding them in
+    memory beside the file or copying them into it: the block gets writeable views
+    of the mapped temporary (``specs``: name -> (shape, dtype)); on leaving it the
+    checksum is taken from the mapping, the header written, the file synced and
+    renamed into place (:func:`~wheelrail_ros.model.cache.atomic_write`) and its
+    verification recorded. The views stay valid, made read-only: they are the
+    file's contents, as :func:`read_v2` would map them. On an exception nothing is
+    left behind.
+    """
+    dtypes = {name: (_dtype(name, dtype), tuple(int(n) for n in shape))
+              for name, (shape, dtype) in specs.items()}  # fmt: skip
+    # The checksum's hex is of fixed length: the layout does not depend on its value.
+    text, _, layout = _layout(meta, dtypes, "0" * 64)
+    size = int(json.loads(text)["file_size"])
+    path = Path(path)
+    with cache.atomic_write(path) as fh:
+        fh.truncate(size)
+        mapping = mmap.mmap(fh.fileno(), size)
+        arrays = {name: np.frombuffer(mapping, dtype, int(np.prod(shape, dtype=np.int64)),
+                                      layout[name]["offset"]).reshape(shape)
+                  for name, (dtype, shape) in dtypes.items()}  # fmt: skip
+        yield arrays
+        checksum = content_sha256(arrays)
+        text, start, _ = _layout(meta, dtypes, checksum)
+        head = _prefix(text) + text
+        mapping[: len(head)] = head
+        for a in arrays.values():
+            a.flags.writeable = False
+    with contextlib.suppress(OSError):
+        _record_verified(path, os.stat(path), checksum)
 
 
 # --------------------------------------------------------------------------- reading
+
+
+def read_header(path: str | Path) -> dict[str, Any]:
+    """Return the checked header of a v2 file (its hash verified), without mapping the arrays."""
+    where = f"matrix file {path}"
+    try:
+        with open(path, "rb") as fh:
+            raw = fh.read(_PREFIX.size)
+            if len(raw) < _PREFIX.size or raw[: len(MAGIC)] != MAGIC:
+                raise MatrixFileError(f"{where}: not a v2 matrix file")
+            _, length, digest = _PREFIX.unpack(raw)
+            text = fh.read(min(length, _MAX_HEADER))
+    except OSError as exc:
+        raise MatrixFileError(f"{where}: cannot be read ({exc.strerror or exc})") from None
+    if len(text) != length or hashlib.sha256(text).digest() != digest:
+        raise MatrixFileError(f"{where}: header truncated or does not match its hash")
+    try:
+        meta = json.loads(text.decode())
+    except (UnicodeDecodeError, json.JSONDecodeError):
+        raise MatrixFileError(f"{where}: corrupt header") from None
+    if not isinstance(meta, dict):
+        raise MatrixFileError(f"{where}: corrupt header")
+    return meta
 
 
 def read_v2(
