@@ -183,20 +183,21 @@ def _rail_rows(table, nodes, weights, d, positions, offset, step, grid, out):  #
             row_basis[a, r] = tmp[a]
     n_chunks = min(n_lags, 64)  # scratch per chunk of lags, not per lag (large mallocs are mmaps)
     for chunk in prange(n_chunks):
-        kind = np.empty((2, n_rows), dtype=np.int64)  # 2 p + side; -1 pointwise, -2 beyond
-        load = np.empty((2, n_rows))  # the load's offset in its bay (-1: triangle)
-        other = np.empty((2, n, n_rows))  # the entries' other bases, transposed
-        u = np.empty((n, n_rows))
         lo = chunk * n_lags // n_chunks
         hi = (chunk + 1) * n_lags // n_chunks
+        kind = np.empty(n_rows, dtype=np.int64)  # 2 p + side; -1 pointwise, -2 beyond
+        # Stored by diagonal s = r + hi - 1 - m: entry (r, m) finds the basis of (r - 1,
+        # m - 1) where it left it (no copy), and a column's entries are contiguous in s.
+        load = np.empty(n_rows + hi - lo)  # the load's offset in its bay (-1: none)
+        other = np.empty((n, n_rows + hi - lo))  # the entries' other bases, transposed
+        u = np.empty((n, n_rows))
         cols = np.empty((hi - lo, n_rows))  # the chunk's columns, each contiguous
         for m in range(lo, hi):
-            now = m % 2
+            s0 = hi - 1 - m
             _rail_classify(table, nodes, weights, d, positions, offset, step, m,
-                           grid and m > lo, kind[now], load[now], other[now],
-                           kind[1 - now], load[1 - now], other[1 - now])  # fmt: skip
+                           grid and m > lo, kind, s0, load, other)  # fmt: skip
             _rail_column(table, nodes, weights, d, positions, offset, step, m, row_basis,
-                         kind[now], other[now], u, cols[m - lo])  # fmt: skip
+                         kind, s0, other, u, cols[m - lo])  # fmt: skip
         _store_columns(cols, lo, out)
 
 
@@ -210,9 +211,13 @@ def _store_columns(cols, lo, out):  # noqa: ANN001, ANN202
 
 
 @njit(cache=True, nogil=True, fastmath=_FAST)
-def _rail_classify(table, nodes, weights, d, positions, offset, step, m, reuse, kind, load,  # noqa: ANN001, ANN202, E501
-                   other, kind_prev, load_prev, other_prev):  # fmt: skip
-    """Pair, side and the other basis of every entry of column m (see :func:`_rail_rows`)."""
+def _rail_classify(table, nodes, weights, d, positions, offset, step, m, reuse, kind, s0,  # noqa: ANN001, ANN202, E501
+                   load, other):  # fmt: skip
+    """Pair, side and the other basis of every entry of column m (see :func:`_rail_rows`).
+
+    Entry r's load offset and basis go to diagonal ``s0 + r`` of ``load`` and ``other``,
+    which hold those of entry (r - 1, m - 1): reused when the offsets agree.
+    """
     n = nodes.size
     n_pairs = table.shape[0]
     tmp = np.empty(n)
@@ -227,26 +232,30 @@ def _rail_classify(table, nodes, weights, d, positions, offset, step, m, reuse, 
             x0, xi0, p = _reduce(x, xi, d)
             kind[r] = -2 if p >= n_pairs else 2 * p
             offset_in_bay = -1.0 if p == 0 else xi0  # the triangle's basis is not a load's
-        load[r] = offset_in_bay if kind[r] >= 0 else -1.0
+        here = offset_in_bay if kind[r] >= 0 else -1.0
+        s = s0 + r
+        before = load[s]  # entry (r - 1, m - 1)'s, when reuse
+        load[s] = here
         if kind[r] < 0:
             continue
-        if (reuse and r > 0 and load[r] >= 0.0 and load_prev[r - 1] >= 0.0
-                and abs(load[r] - load_prev[r - 1]) <= 1e-12 * d):  # fmt: skip
-            for c in range(n):
-                other[c, r] = other_prev[c, r - 1]
-            continue
+        if (reuse and r > 0 and here >= 0.0 and before >= 0.0
+                and abs(here - before) <= 1e-12 * d):  # fmt: skip
+            continue  # other[:, s] holds that basis
         if kind[r] % 2 == 1:
             _basis(x0, nodes, weights, tmp)
         else:
             _xi_basis(x0, xi0, p, nodes, weights, d, tmp)
         for c in range(n):
-            other[c, r] = tmp[c]
+            other[c, s] = tmp[c]
 
 
 @njit(cache=True, nogil=True, fastmath=_FAST)
-def _rail_column(table, nodes, weights, d, positions, offset, step, m, row_basis, kind, other,  # noqa: ANN001, ANN202, E501
-                 u, col):  # fmt: skip
-    """Column m of :func:`_rail_rows` into ``col``, from the entries' kinds and bases."""
+def _rail_column(table, nodes, weights, d, positions, offset, step, m, row_basis, kind, s0,  # noqa: ANN001, ANN202, E501
+                 other, u, col):  # fmt: skip
+    """Column m of :func:`_rail_rows` into ``col``, from the entries' kinds and bases.
+
+    Entry r's other basis is ``other[:, s0 + r]`` (:func:`_rail_classify`).
+    """
     n = nodes.size
     n_rows = positions.size
     lx = np.empty(n)
@@ -286,7 +295,7 @@ def _rail_column(table, nodes, weights, d, positions, offset, step, m, row_basis
                 total[i] = 0.0
             for c in range(n):
                 uc = u[c, r:end]
-                oc = other[c, r:end]
+                oc = other[c, s0 + r : s0 + end]
                 for i in range(count):
                     total[i] += uc[i] * oc[i]
         elif k == -2:
