@@ -445,7 +445,8 @@ def cached_green_matrix(
     Returns
     -------
     (GreenMatrix, Path)
-        The matrix and its file.
+        The matrix and its file. Computed or loaded, its arrays are read-only views
+        of the mapped file (a miss assembles the matrix straight into it).
 
     Raises
     ------
