@@ -288,6 +288,47 @@ def test_braking_over_fmi_equals_in_process(workdir, vehicle_fmu, coupling, orde
     assert np.max(np.abs(a.force - b.force)) < 1e-9 * P0
 
 
+def test_braking_in_libcosim(workdir, vehicle_fmu):
+    """The second importer: OSP libcosim couples both FMUs, the speed set before each step."""
+    pytest.importorskip("libcosimpy")
+    from wheelrail_ros.fmi.braking import (
+        braking_in_libcosim,
+        cosimulate_braking_fmi,
+        sampled_profile,
+        write_profile_csv,
+    )
+    from wheelrail_ros.model.excitation import Sine
+    from wheelrail_ros.model.speed_profile import SpeedProfile
+    from wheelrail_ros.model.speed_simulation import speed_rows
+
+    model = parameters.preset("uic60")
+    duration, h = 0.1, 1e-3
+    profile = SpeedProfile.constant_acceleration(24.0, -1.5, duration)
+    rows = speed_rows(model.track, CHEAP, (0.0,), profile.range(duration), cache_dir=workdir,
+                      weights="mixed")  # fmt: skip
+    path = workdir / "TrackBraking.fmu"
+    build_fmu(rows, path, wheel=Wheel(VEHICLE.unsprung_mass, P0), contact=model.contact,
+              initial_speed=24.0, precision="mixed")  # fmt: skip
+    samples = sampled_profile(Sine(wavelength=0.06, amplitude=12e-6), -0.5, 3.5, 2.5e-4)
+    csv = workdir / "braking-profile.csv"
+    write_profile_csv(csv, samples)
+    ref = cosimulate_braking_fmi(rows, VEHICLE, duration, h, track_fmu=path, profile=samples,
+                                 vehicle_fmu=vehicle_fmu, speed=profile, coupling="wheel",
+                                 order="jacobi", contact=model.contact)  # fmt: skip
+    got = braking_in_libcosim(path, vehicle_fmu, profile, duration, h, profile_file=csv,
+                              initial_displacement=float(ref.wheel_displacement[0, 0]))  # fmt: skip
+    assert got["force"].shape == (100,) and np.ptp(got["force"]) > 0.05 * P0
+    # held mean speeds: the contact point within |a| T dt / 2 = 7.5e-6 m of x(t)
+    drift = got["position"] - profile.distance(got["time"])
+    assert np.all(np.abs(drift) <= 1.1 * 1.5 * 0.1 * CHEAP.dt / 2)
+    assert np.abs(drift[-1]) > 0.5 * 1.5 * 0.1 * CHEAP.dt / 2  # it is there (measured)
+    # libcosim's Jacobi reads the vehicle's load before the new wheel state arrives (the
+    # fmpy master after) and the drift above: measured 3.6e-4 P0 over 0.2 s
+    assert np.max(np.abs(got["force"] - ref.force[1:, 0])) < 2e-3 * P0
+    np.testing.assert_allclose(got["sprung_displacement"], ref.sprung_displacement[1:],
+                               rtol=0, atol=1e-7)  # fmt: skip
+
+
 def test_cli_braking_fmi_and_hostile(tmp_path):
     """``wheelrail cosim --acceleration`` as a user runs it (the installed script)."""
     import os

@@ -111,3 +111,81 @@ def cosimulate_braking_fmi(
         finally:
             for s in slaves:
                 s.close()
+
+
+def braking_in_libcosim(
+    track_fmu: str | os.PathLike[str],
+    vehicle_fmu: str | os.PathLike[str],
+    speed: SpeedProfile,
+    duration: float,
+    step: float,
+    *,
+    initial_displacement: float,
+    profile_file: str | os.PathLike[str] | None = None,
+) -> dict[str, np.ndarray]:
+    """Run the braking quarter vehicle, wheel inside the track, in OSP libcosim.
+
+    The second importer: ``libcosimpy``'s fixed-step master (Jacobi: both FMUs step
+    from the values of t_k, then the connections carry the outputs) with the connections
+    of ``wheelrail ssp`` (the track's ``wheel_displacement_out``, ``wheel_velocity`` to
+    the vehicle, the vehicle's ``wheel_load`` to the track's ``static_load``) and the
+    track's ``speed`` set before every step by an override manipulator. libcosim holds
+    inputs over a step (it sets no input derivatives), so the speed given is the step's
+    mean speed ``(x(t_k+1) - x(t_k)) / H``, which brings the contact point to the exact
+    position at t_k+1 up to the stepper's start of a call from the last speed (about
+    ``a dt / 2`` per step of the speed's change, ``|a| T dt / 2`` over T s).
+    ``initial_displacement``: the track's preloaded wheel displacement at t = 0 (the
+    vehicle's start). ``profile_file``: the track FMU's irregularity CSV (absolute path).
+    Returns ``time`` (t_1 .. t_n), ``force``, ``position``, ``wheel_displacement``,
+    ``sprung_displacement`` at the communication points. Raises RuntimeError when
+    libcosim refuses a call, ImportError without libcosimpy.
+    """
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimManipulator import CosimManipulator
+    from libcosimpy.CosimObserver import CosimObserver
+    from libcosimpy.CosimSlave import CosimLocalSlave
+
+    n = int(round(duration / step))
+    speed.check_duration(n * step)
+    log_output_level(CosimLogLevel.ERROR)  # it warns that FMI 2 enumerations are ignored
+    ex = CosimExecution.from_step_size(step_size=int(round(step * 1e9)))
+
+    def add(path: str | os.PathLike[str], name: str) -> tuple[int, dict[str, int]]:
+        index = ex.add_local_slave(CosimLocalSlave(fmu_path=str(path), instance_name=name))
+        return index, {v.name.decode(): v.reference for v in ex.slave_variables(index)}
+
+    (t, tr), (v, vr) = add(track_fmu, "track"), add(vehicle_fmu, "vehicle")
+
+    def check(ok: object, what: str) -> None:
+        if ok is False or (isinstance(ok, int) and not isinstance(ok, bool) and ok < 0):
+            raise RuntimeError(f"libcosim refused {what}")
+
+    for index, refs, name, value in ((t, tr, "wheel_inside", True), (t, tr, "preloaded", True),
+                                     (v, vr, "wheel_inside", True)):  # fmt: skip
+        check(ex.boolean_initial_value(index, refs[name], value), name)
+    check(ex.real_initial_value(t, tr["speed"], float(speed.speed(0.0))), "speed")
+    check(ex.real_initial_value(v, vr["initial_displacement"], initial_displacement),
+          "initial_displacement")  # fmt: skip
+    if profile_file is not None:
+        check(ex.string_initial_value(t, tr["profile_file"], str(profile_file)), "profile_file")
+    for a, ra, b, rb in ((t, tr["wheel_displacement_out"], v, vr["wheel_displacement_in"]),
+                         (t, tr["wheel_velocity"], v, vr["wheel_velocity_in"]),
+                         (v, vr["wheel_load"], t, tr["static_load"])):  # fmt: skip
+        check(ex.connect_real_variables(a, ra, b, rb), "a connection")
+    manipulator = CosimManipulator.create_override()
+    check(ex.add_manipulator(manipulator), "the override manipulator")
+    observer = CosimObserver.create_last_value()
+    check(ex.add_observer(observer), "the observer")
+    x = np.asarray(speed.distance(np.arange(n + 1) * step), dtype=float)
+    track_out = [tr[name] for name in ("contact_force", "position", "wheel_displacement_out")]
+    rows = []
+    for k in range(n):
+        check(manipulator.slave_real_values(t, [tr["speed"]], [(x[k + 1] - x[k]) / step]),
+              "the speed")  # fmt: skip
+        check(ex.step(), f"step {k}")
+        rows.append(observer.last_real_values(t, track_out)
+                    + observer.last_real_values(v, [vr["sprung_displacement"]]))  # fmt: skip
+    out = np.array(rows, dtype=float).reshape(n, 4)
+    return {"time": np.arange(1, n + 1) * step, "force": out[:, 0], "position": out[:, 1],
+            "wheel_displacement": out[:, 2], "sprung_displacement": out[:, 3]}  # fmt: skip
