@@ -1,4 +1,4 @@
-"""What the FMU tests share: the strict-C build, an fmpy slave by variable name, libcosim.
+"""What the FMU tests share: the cheap matrix, the strict-C build, an fmpy slave, libcosim.
 
 Imported as ``from _fmu_helpers import ...`` (test/conftest.py puts test/ on sys.path).
 """
@@ -14,6 +14,17 @@ from typing import Any
 
 import numpy as np
 import pytest
+
+from wheelrail_ros.model import parameters
+from wheelrail_ros.model.green_matrix import GreenMatrix, GreenMatrixSettings, compute_green_matrix
+
+# The cheap matrix of the FMU tests: UIC60 at 24 m/s, 250 x 501 (dt 0.1 ms, memory 50 ms).
+CHEAP = GreenMatrixSettings(speed=24, dt=1e-4, memory=0.05, fmax_hz=2000, df_hz=4, nodes=10)
+
+
+def cheap_green() -> GreenMatrix:
+    """The UIC60 track's Green matrix on :data:`CHEAP`."""
+    return compute_green_matrix(parameters.preset("uic60").track, CHEAP)
 
 
 def skip_without_compiler() -> None:

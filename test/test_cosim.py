@@ -8,12 +8,12 @@ round-off (checked to 1e-9 of P0; measured ~1e-14).
 from __future__ import annotations
 
 import json
-import shutil
 
 import numpy as np
 import pytest
 
 fmpy = pytest.importorskip("fmpy")
+from _fmu_helpers import CHEAP, cheap_green, skip_without_compiler  # noqa: E402
 from fmpy import extract  # noqa: E402
 from fmpy.fmi1 import FMICallException  # noqa: E402
 from fmpy.validation import validate_fmu  # noqa: E402
@@ -24,14 +24,11 @@ from wheelrail_ros.fmi.build import build_fmu  # noqa: E402
 from wheelrail_ros.model import parameters  # noqa: E402
 from wheelrail_ros.model.coupling import cosimulate, monolithic  # noqa: E402
 from wheelrail_ros.model.excitation import Indentation  # noqa: E402
-from wheelrail_ros.model.green_matrix import GreenMatrixSettings, compute_green_matrix  # noqa: E402
 from wheelrail_ros.model.parameters import Wheel  # noqa: E402
 from wheelrail_ros.model.vehicle import QuarterVehicle, hold_propagator, static_state  # noqa: E402
 
-if shutil.which("cc") is None and shutil.which("gcc") is None:  # pragma: no cover
-    pytest.skip("no C compiler", allow_module_level=True)
+skip_without_compiler()
 
-CHEAP = GreenMatrixSettings(speed=24, dt=1e-4, memory=0.05, fmax_hz=2000, df_hz=4, nodes=10)
 DT = CHEAP.dt
 DURATION = 0.06
 FLAT = Indentation(0.35e-3, 0.06, 0.9)
@@ -42,7 +39,7 @@ SCHEMES = [(c, o) for c in ("displacement", "wheel") for o in ("jacobi", "gauss-
 
 @pytest.fixture(scope="module")
 def green():
-    return compute_green_matrix(parameters.preset("uic60").track, CHEAP)
+    return cheap_green()
 
 
 @pytest.fixture(scope="module")

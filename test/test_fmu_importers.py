@@ -17,28 +17,25 @@ import numpy as np
 import pytest
 
 fmpy = pytest.importorskip("fmpy")
+from _fmu_helpers import CHEAP, cheap_green, skip_without_compiler  # noqa: E402
 from fmpy import extract, read_model_description  # noqa: E402
 from fmpy.fmi1 import FMICallException  # noqa: E402
 from fmpy.validation import validate_fmu  # noqa: E402
 
 from wheelrail_ros.fmi import build as fmu_build  # noqa: E402
 from wheelrail_ros.fmi.master import _Slave  # noqa: E402
-from wheelrail_ros.model import parameters  # noqa: E402
-from wheelrail_ros.model.green_matrix import GreenMatrixSettings, compute_green_matrix  # noqa: E402
 from wheelrail_ros.model.parameters import Contact, Wheel  # noqa: E402
 from wheelrail_ros.model.stepper import Stepper  # noqa: E402
 
-CHEAP = GreenMatrixSettings(speed=24, dt=1e-4, memory=0.05, fmax_hz=2000, df_hz=4, nodes=10)
 DT = CHEAP.dt
 MASS, P0, CH = 550.0, 100e3, 11.86e10
 
-if shutil.which("cc") is None and shutil.which("gcc") is None:  # pragma: no cover
-    pytest.skip("no C compiler", allow_module_level=True)
+skip_without_compiler()
 
 
 @pytest.fixture(scope="module")
 def green():
-    return compute_green_matrix(parameters.preset("uic60").track, CHEAP)
+    return cheap_green()
 
 
 @pytest.fixture(scope="module")

@@ -1,28 +1,26 @@
 """The FMU's weight representations (mixed: float32 far tail; shaped16: int16 with error
 feedback) against the Python stepper holding the same weight rows."""
 
-import shutil
 
 import numpy as np
 import pytest
 
 fmpy = pytest.importorskip("fmpy")
+from _fmu_helpers import CHEAP, skip_without_compiler  # noqa: E402
 from fmpy import extract, read_model_description  # noqa: E402
 from fmpy.fmi2 import FMU2Slave  # noqa: E402
 
 from wheelrail_ros.fmi.build import MIXED_TAIL_AFTER_S, build_fmu  # noqa: E402
 from wheelrail_ros.model import parameters  # noqa: E402
 from wheelrail_ros.model.excitation import Indentation  # noqa: E402
-from wheelrail_ros.model.green_matrix import GreenMatrixSettings, compute_green_matrix  # noqa: E402
+from wheelrail_ros.model.green_matrix import compute_green_matrix  # noqa: E402
 from wheelrail_ros.model.stepper import Stepper, convolution_weights, round_tail  # noqa: E402
 
 # memory 0.05 s: half the lags lie beyond the 10 ms split
-CHEAP = GreenMatrixSettings(speed=24, dt=1e-4, memory=0.05, fmax_hz=2000, df_hz=4, nodes=10)
 MODEL = parameters.preset("uic60")
 FLAT = Indentation(depth=0.35e-3, length=0.06, centre=0.3 + 0.6)
 
-if shutil.which("cc") is None and shutil.which("gcc") is None:  # pragma: no cover
-    pytest.skip("no C compiler", allow_module_level=True)
+skip_without_compiler()
 
 
 @pytest.fixture(scope="module")

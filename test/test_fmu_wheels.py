@@ -17,19 +17,18 @@ import numpy as np
 import pytest
 
 fmpy = pytest.importorskip("fmpy")
-from _fmu_helpers import FMUSlave, libcosim_run, skip_without_compiler, strict_build  # noqa: E402
+from _fmu_helpers import CHEAP, FMUSlave, libcosim_run, skip_without_compiler, strict_build  # noqa: E402
 from fmpy import extract, read_model_description  # noqa: E402
 from fmpy.validation import validate_fmu  # noqa: E402
 
 from wheelrail_ros.fmi import build as fmu_build  # noqa: E402
 from wheelrail_ros.model import parameters  # noqa: E402
 from wheelrail_ros.model.excitation import Profile  # noqa: E402
-from wheelrail_ros.model.green_matrix import GreenMatrixSettings, compute_green_matrix  # noqa: E402
+from wheelrail_ros.model.green_matrix import compute_green_matrix  # noqa: E402
 from wheelrail_ros.model.parameters import Contact, Wheel  # noqa: E402
 from wheelrail_ros.model.vehicle_green import compute_vehicle_green  # noqa: E402
 from wheelrail_ros.model.vehicle_stepper import VehicleStepper  # noqa: E402
 
-CHEAP = GreenMatrixSettings(speed=24, dt=1e-4, memory=0.05, fmax_hz=2000, df_hz=4, nodes=10)
 DT = CHEAP.dt
 OFFSETS = (0.0, 2.5)
 WHEELS = (Wheel(550.0, 100e3), Wheel(600.0, 90e3))

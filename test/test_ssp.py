@@ -10,7 +10,6 @@ wheel displacement (the master after), which is the small difference allowed her
 
 from __future__ import annotations
 
-import shutil
 import xml.etree.ElementTree as ET
 import zipfile
 
@@ -19,6 +18,7 @@ import pytest
 
 pytest.importorskip("fmpy")
 libcosimpy = pytest.importorskip("libcosimpy")
+from _fmu_helpers import cheap_green, skip_without_compiler  # noqa: E402
 from libcosimpy.CosimExecution import CosimExecution  # noqa: E402
 from libcosimpy.CosimLogging import CosimLogLevel, log_output_level  # noqa: E402
 from libcosimpy.CosimObserver import CosimObserver  # noqa: E402
@@ -26,23 +26,19 @@ from libcosimpy.CosimObserver import CosimObserver  # noqa: E402
 from wheelrail_ros.cli import ssp as cli_ssp  # noqa: E402
 from wheelrail_ros.cli.cosim import FLAT_BAYS, FLAT_DEPTH, FLAT_LENGTH  # noqa: E402
 from wheelrail_ros.fmi import master  # noqa: E402
-from wheelrail_ros.model import parameters  # noqa: E402
 from wheelrail_ros.model.excitation import Indentation  # noqa: E402
-from wheelrail_ros.model.green_matrix import GreenMatrixSettings, compute_green_matrix  # noqa: E402
 from wheelrail_ros.model.vehicle import QuarterVehicle  # noqa: E402
 
-CHEAP = GreenMatrixSettings(speed=24, dt=1e-4, memory=0.05, fmax_hz=2000, df_hz=4, nodes=10)
 STEP, DURATION = 1e-4, 0.25
 VEHICLE = QuarterVehicle()
 P0 = VEHICLE.static_load
 
-if shutil.which("cc") is None and shutil.which("gcc") is None:  # pragma: no cover
-    pytest.skip("no C compiler", allow_module_level=True)
+skip_without_compiler()
 
 
 @pytest.fixture(scope="module")
 def green():
-    return compute_green_matrix(parameters.preset("uic60").track, CHEAP)
+    return cheap_green()
 
 
 @pytest.fixture(scope="module")
