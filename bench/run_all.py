@@ -17,7 +17,9 @@ Measured here, each against its target, with the load average before and after
   real-time factors, the force error against the exact weights over a 12 um /
   60 mm corrugation and over a 1.5 mm x 120 mm flat (contact lost), the bytes a
   step reads, and the fixed cost per step (an 8-lag matrix);
-* two wheels 2.5 m apart (``VehicleStepper``), every precision it offers;
+* two wheels 2.5 m apart (``VehicleStepper``), exact and "shaped16" weights, the
+  bytes a step reads and the cost that is not history (8-lag matrices);
+* one wheel braking 30 -> 26 m/s through the speed rows (issue 20), both representations;
 * ``wheelrail report`` (only with ``--report``: minutes): wall time and peak RSS.
 
 Child processes run with OPENBLAS_CORETYPE and OPENBLAS_L2_SIZE unset (they may
@@ -32,7 +34,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import inspect
 import json
 import os
 import resource
@@ -105,21 +106,16 @@ def _step_seconds(st, zr, repeats: int = 5) -> tuple[float, float]:  # noqa: ANN
 
 
 def _bogie_rows(track, s) -> None:  # noqa: ANN001
-    """Two wheels 2.5 m apart through VehicleStepper, every precision it offers."""
+    """Two wheels 2.5 m apart through VehicleStepper: each representation, bytes, fixed cost."""
     from wheelrail_ros.model import parameters as prm
     from wheelrail_ros.model import vehicle_green as vg
     from wheelrail_ros.model import vehicle_stepper as vs
 
     model = prm.preset("uic60")
-    bogie, _ = vg.cached_vehicle_green(track, s, (0.0, 2.5))
     n = 8000
-    has_weights = "weights" in inspect.signature(vs.VehicleStepper).parameters
-    cases = [("exact weights (the path before)", {"precision": "double"}),
-             ("precision 'mixed'", {"precision": "mixed"})]  # fmt: skip
-    if has_weights:
-        cases.append(("weights 'shaped16'", {"weights": "shaped16"}))
-    for label, kw in cases:
-        st = vs.VehicleStepper(bogie, model.wheel, model.contact, initial="preloaded", **kw)
+
+    def seconds(green, **kw):  # noqa: ANN001, ANN003, ANN202
+        st = vs.VehicleStepper(green, model.wheel, model.contact, initial="preloaded", **kw)
         st.advance(10)
         wall = cpu = float("inf")
         for _ in range(3):
@@ -128,11 +124,56 @@ def _bogie_rows(track, s) -> None:  # noqa: ANN001
             st.advance(n)
             cpu = min(cpu, time.process_time() - c0)
             wall = min(wall, time.perf_counter() - w0)
+        return wall, cpu, st
+
+    short = dataclasses.replace(s, memory=7 * s.dt)  # 8 lags: the cost that is not history
+    fixed = seconds(vg.cached_vehicle_green(track, short, (0.0, 2.5))[0])[1] / n
+    bogie, _ = vg.cached_vehicle_green(track, s, (0.0, 2.5))
+    for label, kw in (("exact weights (the path before)", {"weights": "exact"}),
+                      ("weights 'shaped16'", {"weights": "shaped16"})):  # fmt: skip
+        wall, cpu, st = seconds(bogie, **kw)
+        rows = st.rows.weights
+        nbytes = sum(rows.row_bytes(q * bogie.shape[0]) for q in range(len(bogie.matrices)))
+        rate = nbytes / max(cpu / n - fixed, 1e-12) / 1e9
         rt = n * s.dt / cpu
         _row(f"two wheels, {label}", ">= 8x",
              f"{n * s.dt / wall:.1f}x real time wall, {rt:.1f}x CPU",
-             f"CPU: {_miss(rt, 8.0, 'ge')}; 4 weight rows per step: bound by memory bandwidth "
-             "as one wheel")  # fmt: skip
+             f"CPU: {_miss(rt, 8.0, 'ge')}; {nbytes / 1024:.1f} KiB of weights per step from "
+             f"{rows.nbytes / 1e6:.0f} MB (4 matrices), {rate:.1f} GB/s; fixed cost "
+             f"{fixed * 1e6:.2f} us per step (coupled solve, state; 8 lags); 8x needs "
+             f"{s.dt / 8.0 * 1e6:.2f} us per step: bound by memory bandwidth")  # fmt: skip
+
+
+def _speed_rows(track, s) -> None:  # noqa: ANN001
+    """One wheel braking 30 -> 26 m/s at 2 m/s^2 through the speed rows (issue 20)."""
+    from wheelrail_ros.model import green_table as gtab
+    from wheelrail_ros.model import parameters as prm
+    from wheelrail_ros.model import speed_rows as sr
+    from wheelrail_ros.model import vehicle_stepper as vs
+
+    model = prm.preset("uic60")
+    table = gtab.green_table(track, s.dt, s.memory, s.fmax_hz, s.df_hz, s.nodes,
+                             30.0 * s.memory)  # fmt: skip
+    n = 8000
+    t = (1 + np.arange(2 * n)) * s.dt
+    x = 30.0 * t - t**2
+    for weights in ("mixed", "shaped16"):
+        rows = sr.SpeedRows(table, (0.0,), sr.speed_grid(20.0, 30.0, 2.0), weights=weights)
+        wall = cpu = float("inf")
+        for _ in range(3):
+            st = vs.VehicleStepper(rows, model.wheel, model.contact, initial="preloaded",
+                                   speed=30.0)  # fmt: skip
+            st.advance(position=x[:n])
+            w0, c0 = time.perf_counter(), time.process_time()
+            st.advance(position=x[n:])
+            cpu = min(cpu, time.process_time() - c0)
+            wall = min(wall, time.perf_counter() - w0)
+        rt = n * s.dt / cpu
+        _row(f"varying speed, one wheel braking 30 -> 26 m/s, speed rows '{weights}'", ">= 10x",
+             f"{n * s.dt / wall:.1f}x real time wall, {rt:.1f}x CPU",
+             f"CPU: {_miss(rt, 10.0, 'ge')}; 20 interpolation terms per step (4 rows x 5 lag "
+             f"blocks, {4 * s.memory / s.dt:.0f} weights), {rows.nbytes / 1e6:.0f} MB of "
+             "weights for 20-30 m/s")  # fmt: skip
 
 
 def _own_matrix_rows(args, track, s, wheelrail: str, cache: Path) -> None:  # noqa: ANN001
@@ -320,6 +361,9 @@ def main() -> int:
 
     print("\n== two wheels (bogie, 2.5 m) ==")
     _bogie_rows(track, s)
+
+    print("\n== varying speed ==")
+    _speed_rows(track, s)
 
     if args.report:
         print("\n== wheelrail report ==")

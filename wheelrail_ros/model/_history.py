@@ -51,12 +51,17 @@ from ._weights import (  # noqa: F401 - re-exported: the rows these sums take
 try:  # numba compiles the step loops; without it the same code runs as Python.
     from numba import njit as _njit
 
+    # numpy's error model: a division is the IEEE one (no ZeroDivisionError check). With
+    # Python's, a function that divides (a law with a rate term) cannot be inlined and
+    # costs ~30 ns a call instead of ~2; the kernels never divide by zero on purpose.
     def _jit(func):  # noqa: ANN001, ANN202
-        return _njit(cache=True, nogil=True)(func)
+        return _njit(cache=True, nogil=True, error_model="numpy")(func)
 
     def _jit_sum(func):  # noqa: ANN001, ANN202
         # Reassociation lets the history sum vectorise; nothing else is relaxed.
-        return _njit(cache=True, nogil=True, fastmath={"reassoc", "contract"})(func)
+        return _njit(
+            cache=True, nogil=True, error_model="numpy", fastmath={"reassoc", "contract"}
+        )(func)
 
     HAVE_NUMBA = True
 except ImportError:  # pragma: no cover - exercised only without numba
