@@ -16,7 +16,10 @@ Every refusal is a :class:`~wheelrail_ros.ros.runtime.StartupError` (one line, e
 
 from __future__ import annotations
 
+import time
 from typing import Any
+
+import numpy as np
 
 from ..model import parameters as params_mod
 from ..model.parameters import Contact, Wheel
@@ -95,7 +98,33 @@ def _defective_single(p: dict[str, Any], track: Any, found: tuple, log: Any) -> 
 
 
 def build_wheels(p: dict[str, Any], log: Any) -> Wheels:
-    """Return the node's stepper behind :class:`~wheelrail_ros.ros.wheels.Wheels`."""
+    """Return the node's stepper behind :class:`~wheelrail_ros.ros.wheels.Wheels`, warmed up."""
+    wheels = _build_wheels(p, log)
+    _warm_up(wheels.stepper, log)
+    return wheels
+
+
+def _warm_up(stepper: Stepper | VehicleStepper, log: Any) -> None:
+    """Take one step and go back: the kernel is compiled before the node says ready.
+
+    numba compiles a stepping kernel on its first use after an install or an upgrade
+    (25.6 s measured for the kernel with a support defect, load 5): inside the first
+    request, past a master's response timeout (vehicle_node: 10 s) and deaf to Ctrl-C.
+    """
+    start = time.perf_counter()
+    held = {}
+    if stepper.coupling == "displacement":  # the wheels stay where they are
+        zw = np.asarray(stepper.wheel_displacement, dtype=float)
+        held["wheel_displacement"] = zw[None] if zw.ndim else zw.reshape(1)
+    state = stepper.save_state()
+    stepper.advance(1, **held)
+    stepper.restore_state(state)
+    elapsed = time.perf_counter() - start
+    if elapsed > 1.0:
+        log.info(f"stepping kernel compiled in {elapsed:.1f} s (first use after an install)")
+
+
+def _build_wheels(p: dict[str, Any], log: Any) -> Wheels:
     try:
         offsets = check_wheel_offsets(p["wheel_offsets"])
     except ValueError as exc:
