@@ -264,10 +264,14 @@ def test_model_description(fmu_path, green):
             "sources/config.h"} <= names  # fmt: skip
     assert raw[:4] == b"WRGM" and int.from_bytes(raw[4:8], "little") == 4
     assert int.from_bytes(raw[104:108], "little") == zlib.crc32(raw[108:], zlib.crc32(raw[:104]))
-    _, rows = read_resource(raw)  # the weights of the Python stepper, exactly
-    rail, sleeper = rows.stacks
-    np.testing.assert_array_equal(rail.head, convolution_weights(green.rail, DT))
-    np.testing.assert_array_equal(sleeper.head, convolution_weights(green.sleeper, DT))
+    _, rows = read_resource(raw)  # the weights of the (default) Python stepper, exactly
+    stepper = Stepper(green, Wheel(MASS, P0), Contact(CH, None), sleeper=True)
+    for stack, want in zip(rows.stacks, (stepper.rail_rows, stepper.sleeper_rows), strict=True):
+        for name in ("head", "body", "scale", "tail", "last", "split"):
+            got = getattr(stack, name)
+            np.testing.assert_array_equal(got, np.broadcast_to(getattr(want, name), got.shape))
+    if stepper.rail_rows.split[0] >= green.n_lags:  # exact: the convolution weights
+        np.testing.assert_array_equal(rows.stacks[0].head, convolution_weights(green.rail, DT))
     assert rows.n_rows == 250 and rows.n_lags == 501 and rows.kind == 0
 
 

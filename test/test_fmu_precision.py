@@ -57,12 +57,14 @@ def _run_fmu(path, tmp_path, n, sleeper=None):
 def test_mixed_fmu_equals_the_python_stepper_with_the_same_weights(green, tmp_path):
     path = build_fmu(green, tmp_path / "mixed.fmu", precision="mixed", initial="rest")
     forces, zr = _run_fmu(path, tmp_path, 600)
-    mixed = Stepper(green, MODEL.wheel, MODEL.contact, tail_float32_after=MIXED_TAIL_AFTER_S)
+    mixed = Stepper(green, MODEL.wheel, MODEL.contact, weights="exact",
+                    tail_float32_after=MIXED_TAIL_AFTER_S)  # fmt: skip
     expected = mixed.advance(roughness=zr)["force"]
     np.testing.assert_allclose(forces, expected, rtol=1e-12, atol=1e-12 * expected.max())
     assert expected.max() > 1.2e5  # the flat's impact is in the run
     # ... and stays within a controlled distance of the exact weights (measured 1.6e-8).
-    exact = Stepper(green, MODEL.wheel, MODEL.contact).advance(roughness=zr)["force"]
+    exact = Stepper(green, MODEL.wheel, MODEL.contact, weights="exact").advance(roughness=zr)
+    exact = exact["force"]
     difference = np.max(np.abs(forces - exact)) / exact.max()
     assert 0.0 < difference < 1e-7
 
