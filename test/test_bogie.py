@@ -165,9 +165,12 @@ def test_cosimulate_bogie_refuses_bad_arguments(green, single):
 
 @pytest.fixture(scope="module")
 def bogie_fmu(tmp_path_factory):
+    from _fmu_helpers import strict_build  # -Werror on top of the strict C flags
+
     from wheelrail_ros.fmi.bogie import build_bogie_fmu
 
-    return build_bogie_fmu(tmp_path_factory.mktemp("fmu") / "BogieVehicle.fmu", BOGIE)
+    return strict_build(build_bogie_fmu, tmp_path_factory.mktemp("fmu") / "BogieVehicle.fmu",
+                        BOGIE)  # fmt: skip
 
 
 def test_bogie_fmu_validates_and_is_the_exact_hold(bogie_fmu, tmp_path):
