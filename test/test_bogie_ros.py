@@ -6,7 +6,6 @@ run's ROS_DOMAIN_ID (localhost discovery); wheel coupling, Gauss-Seidel, in lock
 
 import os
 import subprocess
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -31,13 +30,7 @@ FLAT = Indentation(depth=0.35e-3, length=0.06, centre=0.5)  # under the leading 
 DURATION = 0.04
 
 
-def _exe(name):
-    from ament_index_python.packages import get_package_prefix
-
-    return str(Path(get_package_prefix("wheelrail_ros")) / "lib" / "wheelrail_ros" / name)
-
-
-def test_bogie_over_ros_reproduces_the_in_process_cosimulation(tmp_path):
+def test_bogie_over_ros_reproduces_the_in_process_cosimulation(ros_executable, tmp_path):
     bogie = load_bogie()
     green = compute_green_matrix(MODEL.track, CHEAP)
     vehicle = compute_vehicle_green(green, bogie.offsets, cache_dir=tmp_path)
@@ -48,7 +41,7 @@ def test_bogie_over_ros_reproduces_the_in_process_cosimulation(tmp_path):
     np.savetxt(profile_file, np.c_[xs, FLAT(xs)], delimiter=",")
     out = tmp_path / "bogie.csv"
     track = subprocess.Popen(
-        [_exe("track_node"), "--ros-args", "-p", f"green_matrix_file:={matrix}",
+        [str(ros_executable("track_node")), "--ros-args", "-p", f"green_matrix_file:={matrix}",
          "-p", "speed:=0.0", "-p", "dt:=0.0", "-p", "memory:=0.0",
          "-p", f"wheel_offsets:=[0.0, {bogie.wheelbase!r}]", "-p", "stepping_mode:=lockstep",
          "-p", "coupling:=wheel", "-p", "initial_state:=preloaded",
@@ -57,7 +50,7 @@ def test_bogie_over_ros_reproduces_the_in_process_cosimulation(tmp_path):
     )  # fmt: skip
     try:
         master = subprocess.run(
-            [_exe("vehicle_node"), "--ros-args", "-p", "vehicle_file:=bogie",
+            [str(ros_executable("vehicle_node")), "--ros-args", "-p", "vehicle_file:=bogie",
              "-p", "coupling:=wheel", "-p", f"communication_step:={CHEAP.dt}",
              "-p", f"duration:={DURATION}", "-p", f"output_file:={out}"],
             capture_output=True, text=True, timeout=300,

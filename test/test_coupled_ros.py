@@ -45,17 +45,17 @@ def setup(tmp_path_factory):
     return matrix, profile, Profile(tuple(xs), tuple(FLAT(xs)))
 
 
-def _exe(name):
-    from ament_index_python.packages import get_package_prefix
+@pytest.fixture(scope="module")
+def exe(ros_executable):
+    """The path of an installed executable by name (test/conftest.py: through the ament index)."""
+    return lambda name: str(ros_executable(name))
 
-    return str(Path(get_package_prefix("wheelrail_ros")) / "lib" / "wheelrail_ros" / name)
 
-
-def _run_coupled(setup, tmp_path, step, coupling="displacement"):
+def _run_coupled(exe, setup, tmp_path, step, coupling="displacement"):
     matrix, profile, _ = setup
     out = tmp_path / f"coupled-{coupling}-{step:g}.csv"
     track = subprocess.Popen(
-        [_exe("track_node"), "--ros-args",
+        [exe("track_node"), "--ros-args",
          "-p", f"green_matrix_file:={matrix}", "-p", "speed:=0.0", "-p", "dt:=0.0",
          "-p", "memory:=0.0", "-p", "stepping_mode:=lockstep",
          "-p", f"coupling:={_track(coupling)}",
@@ -64,7 +64,7 @@ def _run_coupled(setup, tmp_path, step, coupling="displacement"):
     )  # fmt: skip
     try:
         vehicle = subprocess.run(
-            [_exe("vehicle_node"), "--ros-args",
+            [exe("vehicle_node"), "--ros-args",
              "-p", f"coupling:={coupling}",
              "-p", f"communication_step:={step}", "-p", f"duration:={DURATION}",
              "-p", f"output_file:={out}"],
@@ -127,9 +127,9 @@ def _in_process(setup, step):
     return np.array(forces)
 
 
-def test_coupled_nodes_reproduce_the_in_process_cosimulation(setup, tmp_path):
+def test_coupled_nodes_reproduce_the_in_process_cosimulation(exe, setup, tmp_path):
     step = 5 * CHEAP.dt
-    result = _run_coupled(setup, tmp_path, step)
+    result = _run_coupled(exe, setup, tmp_path, step)
     np.testing.assert_allclose(result[:, 0], np.arange(result.shape[0]) * step, atol=1e-12)
     expected = _in_process(setup, step)
     assert result.shape[0] == expected.size
@@ -137,7 +137,7 @@ def test_coupled_nodes_reproduce_the_in_process_cosimulation(setup, tmp_path):
     assert result[:, 1].max() > 1.2e5  # the flat's impact is in the run
 
 
-def test_coupled_nodes_converge_to_the_monolithic_result(setup, tmp_path):
+def test_coupled_nodes_converge_to_the_monolithic_result(exe, setup, tmp_path):
     # The monolithic reference couples vehicle and track at every dt in one process
     # (wheelrail_ros.model.coupling.monolithic); explicit coupling through the stiff contact
     # loses accuracy as the step grows (docs/coupling.md).
@@ -149,7 +149,7 @@ def test_coupled_nodes_converge_to_the_monolithic_result(setup, tmp_path):
     errors = []
     for k in (1, 5):
         step = k * CHEAP.dt
-        result = _run_coupled(setup, tmp_path, step)
+        result = _run_coupled(exe, setup, tmp_path, step)
         ref = np.interp(result[:, 0], reference.time, reference.force)
         errors.append(np.max(np.abs(result[:, 1] - ref)) / p0)
     # Measured on this matrix with the in-process loop: 0.027 (H = dt), 0.19 (H = 5 dt).
@@ -157,11 +157,11 @@ def test_coupled_nodes_converge_to_the_monolithic_result(setup, tmp_path):
     assert errors[1] > 2 * errors[0]
 
 
-def test_wheel_inside_coupling_over_ros_reproduces_the_in_process_loop(setup, tmp_path):
+def test_wheel_inside_coupling_over_ros_reproduces_the_in_process_loop(exe, setup, tmp_path):
     from wheelrail_ros.model.coupling import monolithic
 
     step = 5 * CHEAP.dt
-    result = _run_coupled(setup, tmp_path, step, coupling="wheel")
+    result = _run_coupled(exe, setup, tmp_path, step, coupling="wheel")
     expected = _in_process_wheel_inside(setup, step)
     assert result.shape[0] == expected.size
     np.testing.assert_allclose(result[:, 1], expected, rtol=1e-9)
@@ -195,17 +195,17 @@ def test_coupled_launch_file_starts_both_nodes():
 # --- issue: robust to any message, any clock, any launch ----------------------------
 
 
-def _vehicle(*params, **kwargs):
-    cmd = [_exe("vehicle_node"), "--ros-args"]
+def _vehicle(exe, *params, **kwargs):
+    cmd = [exe("vehicle_node"), "--ros-args"]
     for p in params:
         cmd += ["-p", p]
     return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             **kwargs)
 
 
-def test_vehicle_gives_up_waiting_for_the_track_with_one_line():
+def test_vehicle_gives_up_waiting_for_the_track_with_one_line(exe):
     # 3. No track_node (it failed at start-up): the vehicle does not wait for ever.
-    proc = _vehicle("track_timeout:=1", "duration:=1")  # an integer duration is fine
+    proc = _vehicle(exe, "track_timeout:=1", "duration:=1")  # an integer duration is fine
     out, err = proc.communicate(timeout=120)
     assert proc.returncode == 1, err
     errors = [s for s in err.splitlines() if s.startswith("vehicle_node: error:")]
@@ -213,19 +213,19 @@ def test_vehicle_gives_up_waiting_for_the_track_with_one_line():
     assert "Traceback" not in err
 
 
-def test_vehicle_bad_parameter_is_one_line():
-    proc = _vehicle("communication_step:=-0.001")
+def test_vehicle_bad_parameter_is_one_line(exe):
+    proc = _vehicle(exe, "communication_step:=-0.001")
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 1
     assert err == ("vehicle_node: error: parameter communication_step = -0.001 is not allowed: "
                    "it must be a double in [1e-07, 10]\n")
 
 
-def test_vehicle_sigterm_and_group_sigint_exit_cleanly():
+def test_vehicle_sigterm_and_group_sigint_exit_cleanly(exe):
     import signal
 
     for signum in (signal.SIGTERM, signal.SIGINT):
-        proc = _vehicle("track_timeout:=100", start_new_session=True)
+        proc = _vehicle(exe, "track_timeout:=100", start_new_session=True)
         for line in proc.stderr:  # started: it logs, then waits up to 100 s for a track
             if "waiting for track_node" in line:
                 break
@@ -236,19 +236,19 @@ def test_vehicle_sigterm_and_group_sigint_exit_cleanly():
         assert "Traceback" not in err + out and "Exception" not in err + out
 
 
-def test_an_unstable_coupling_is_reported_and_exits_nonzero(setup, tmp_path):
+def test_an_unstable_coupling_is_reported_and_exits_nonzero(exe, setup, tmp_path):
     # 8. Displacement coupling at H = 4 ms diverges (the in-process master on this matrix:
     # the wheel/rail gap exceeds 5 mm at 0.056 s); the criteria are the FMI master's.
     matrix, profile, _ = setup
     out = tmp_path / "unstable.csv"
     track = subprocess.Popen(
-        [_exe("track_node"), "--ros-args", "-p", f"green_matrix_file:={matrix}",
+        [exe("track_node"), "--ros-args", "-p", f"green_matrix_file:={matrix}",
          "-p", "speed:=0", "-p", "dt:=0", "-p", "memory:=0", "-p", "stepping_mode:=lockstep",
          "-p", "coupling:=displacement"],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
     )  # fmt: skip
     try:
-        vehicle = _vehicle("communication_step:=0.004", "duration:=0.5", f"output_file:={out}")
+        vehicle = _vehicle(exe, "communication_step:=0.004", "duration:=0.5", f"output_file:={out}")
         _, err = vehicle.communicate(timeout=300)
     finally:
         track.terminate()
@@ -261,19 +261,19 @@ def test_an_unstable_coupling_is_reported_and_exits_nonzero(setup, tmp_path):
     assert track.returncode == 0, track_log
 
 
-def test_ctrl_c_on_the_coupled_pair_writes_the_csv(setup, tmp_path):
+def test_ctrl_c_on_the_coupled_pair_writes_the_csv(exe, setup, tmp_path):
     # 7. Ctrl-C (SIGINT to the group) while running: the CSV is written, exit 0.
     import signal
 
     matrix = setup[0]
     out = tmp_path / "stopped.csv"
     track = subprocess.Popen(
-        [_exe("track_node"), "--ros-args", "-p", f"green_matrix_file:={matrix}",
+        [exe("track_node"), "--ros-args", "-p", f"green_matrix_file:={matrix}",
          "-p", "speed:=0", "-p", "dt:=0", "-p", "memory:=0", "-p", "stepping_mode:=lockstep",
          "-p", "coupling:=displacement"],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True,
     )  # fmt: skip
-    vehicle = _vehicle("communication_step:=0.001", "duration:=1000", f"output_file:={out}",
+    vehicle = _vehicle(exe, "communication_step:=0.001", "duration:=1000", f"output_file:={out}",
                        start_new_session=True)
     try:
         lines = []
