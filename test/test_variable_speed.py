@@ -16,8 +16,8 @@ import pytest
 
 from wheelrail_ros.model import excitation as ex
 from wheelrail_ros.model import green_matrix as gm
+from wheelrail_ros.model import green_rows, parameters
 from wheelrail_ros.model import green_table as gt
-from wheelrail_ros.model import parameters
 from wheelrail_ros.model import speed_profile as sp
 from wheelrail_ros.model import speed_rows as sr
 from wheelrail_ros.model import speed_simulation as ssim
@@ -72,7 +72,10 @@ def test_simulate_speed_at_constant_speed_is_simulate_vehicle(model, table, offs
     hit = len(offsets) - 1  # the last wheel has a flat, met at its own contact position
     own = {hit: ex.Indentation(depth=0.35e-3, length=0.06, centre=1.2 - offsets[hit])}
     a = vsim.simulate_vehicle(vehicle, model.wheel, model.contact, 0.06, rough, own, start=0.3)
-    rows = sr.SpeedRows(table, offsets, [20.0, 25.0, 30.0], rows_per_bay=240, weights="exact")
+    # The weights of simulate_vehicle's rows (the default): with shaped16 in both, the
+    # forces agree to 3e-14 too (measured with the default flipped).
+    rows = sr.SpeedRows(table, offsets, [20.0, 25.0, 30.0], rows_per_bay=240,
+                        weights=green_rows.DEFAULT_WEIGHTS)  # fmt: skip
     flat = sp.SpeedProfile.constant_acceleration(25.0, 0.0, 0.06)
     b = ssim.simulate_speed(rows, model.wheel, model.contact, flat, 0.06, rough, own, start=0.3)
     assert a.offsets == b.offsets and a.defects is None and b.defects is None
