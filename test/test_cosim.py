@@ -324,6 +324,15 @@ def test_braking_in_libcosim(workdir, vehicle_fmu):
     assert np.max(np.abs(got["force"] - ref.force[1:, 0])) < 2e-3 * P0
     np.testing.assert_allclose(got["sprung_displacement"], ref.sprung_displacement[1:],
                                rtol=0, atol=1e-7)  # fmt: skip
+    z0 = float(ref.wheel_displacement[0, 0])
+    fast = SpeedProfile.constant_acceleration(24.0, -50.0, duration)  # leaves the FMU's range
+    with pytest.raises(RuntimeError, match=r"refused \d+ speed"):
+        braking_in_libcosim(path, vehicle_fmu, fast, duration, h, initial_displacement=z0)
+    out = cosimulate_braking_fmi(rows, VEHICLE, duration, h, track_fmu=path, speed=fast,
+                                 vehicle_fmu=vehicle_fmu, contact=model.contact)  # fmt: skip
+    assert not out.stable and "leaves the range" in out.reason  # with the slope: stopped
+    with pytest.raises(ValueError, match="whole number"):
+        braking_in_libcosim(path, vehicle_fmu, profile, duration, 3e-4, initial_displacement=z0)
 
 
 def test_cli_braking_fmi_and_hostile(tmp_path):

@@ -16,6 +16,7 @@ same samples), so both see the same interpolated values at any position.
 
 from __future__ import annotations
 
+import math
 import os
 import tempfile
 from pathlib import Path
@@ -45,6 +46,14 @@ def write_profile_csv(path: str | os.PathLike[str], profile: Profile) -> None:
     with open(path, "w") as fh:
         fh.write("x_m,z_r_m\n")
         fh.writelines(f"{a!r},{b!r}\n" for a, b in zip(profile.x, profile.z, strict=True))
+
+
+def _refused(rejections: int) -> None:
+    """Raise if the track FMU refused speeds (outside its range: it kept the last one)."""
+    if rejections:
+        raise RuntimeError(f"the track FMU refused {rejections} speed(s) outside its speed "
+                           "range (built with wheelrail fmu --speed-range): the run is not the "
+                           "profile's")  # fmt: skip
 
 
 def cosimulate_braking_fmi(
@@ -101,10 +110,13 @@ def cosimulate_braking_fmi(
             z0 = float(track.outputs()["wheel_displacement"][0])
             slaves.append(Slave(extract(str(vehicle_fmu), unzipdir=str(tmp_path / "v")), "car"))
             side = FMUQuarter(slaves[1], vehicle, coupling, z0)
-            return run_master(
+            result = run_master(
                 track, side, vehicle.static_load, n, sub, h, coupling=coupling, order=order,
                 speed=v, max_force_ratio=max_force_ratio, max_separation=max_separation,
             )  # fmt: skip
+            if "speed_rejections" in slaves[0].vr:
+                _refused(int(slaves[0].fmu.getInteger([slaves[0].vr["speed_rejections"]])[0]))
+            return result
         except FMICallException as exc:
             messages = "; ".join(m for s in slaves for m in s.messages) or str(exc)
             raise RuntimeError(f"FMU error: {messages}") from None
@@ -137,8 +149,9 @@ def braking_in_libcosim(
     ``initial_displacement``: the track's preloaded wheel displacement at t = 0 (the
     vehicle's start). ``profile_file``: the track FMU's irregularity CSV (absolute path).
     Returns ``time`` (t_1 .. t_n), ``force``, ``position``, ``wheel_displacement``,
-    ``sprung_displacement`` at the communication points. Raises RuntimeError when
-    libcosim refuses a call, ImportError without libcosimpy.
+    ``sprung_displacement`` at the communication points. Raises ValueError unless
+    ``duration`` is a whole number of steps, RuntimeError when libcosim refuses a call or
+    the track FMU refused a speed (outside its range), ImportError without libcosimpy.
     """
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
@@ -146,7 +159,10 @@ def braking_in_libcosim(
     from libcosimpy.CosimObserver import CosimObserver
     from libcosimpy.CosimSlave import CosimLocalSlave
 
-    n = int(round(duration / step))
+    n = int(round(duration / step)) if step > 0 and math.isfinite(step) else 0
+    if n < 1 or not math.isclose(n * step, duration, rel_tol=1e-9):
+        raise ValueError(f"duration {duration:g} s must be a whole number (>= 1) of steps "
+                         f"{step:g} s")  # fmt: skip
     speed.check_duration(n * step)
     log_output_level(CosimLogLevel.ERROR)  # it warns that FMI 2 enumerations are ignored
     ex = CosimExecution.from_step_size(step_size=int(round(step * 1e9)))
@@ -186,6 +202,7 @@ def braking_in_libcosim(
         check(ex.step(), f"step {k}")
         rows.append(observer.last_real_values(t, track_out)
                     + observer.last_real_values(v, [vr["sprung_displacement"]]))  # fmt: skip
+    _refused(int(observer.last_integer_values(t, [tr["speed_rejections"]])[0]))
     out = np.array(rows, dtype=float).reshape(n, 4)
     return {"time": np.arange(1, n + 1) * step, "force": out[:, 0], "position": out[:, 1],
             "wheel_displacement": out[:, 2], "sprung_displacement": out[:, 3]}  # fmt: skip
