@@ -144,7 +144,25 @@ def test_converges_in_dt(cache) -> None:  # noqa: ANN001
     e2 = np.abs(effects[2.5e-4] - effects[1.25e-4]).max()
     print(f"void effect {size:.1f} N; error at 4 dt {e1:.2f} N, at 2 dt {e2:.2f} N")
     assert size > 500.0  # the void changes the force by kN
-    assert e2 < 0.5 * e1 and e2 < 0.05 * size
+    # BDF2 rates: 323 and 24 N measured (backward differences: 332 and 49 N)
+    assert e2 < 0.1 * e1 and e2 < 0.015 * size
+
+
+def test_save_restore_keeps_the_rates(cache) -> None:  # noqa: ANN001
+    """The laws' two past deflections are state: restoring mid-run repeats it bit for bit."""
+    green = _green(cache, 24.0, 2e-4, 0.02, 2000.0)
+    rows = defect_rows.DefectRows.for_green(green, TRACK, [defects.Defect.voided(0.0)],
+                                            zone=3.0, cache_dir=cache)  # fmt: skip
+    s = VehicleStepper(rows, MODEL.wheel, MODEL.contact, start=-0.48, initial="preloaded",
+                       laws=rows.laws)  # fmt: skip
+    s.advance(40)  # the wheel near the void: the sleeper moving fast
+    state = s.save_state()
+    first = s.advance(30)
+    s.advance(5)
+    s.restore_state(state)
+    again = s.advance(30)
+    assert np.abs(first["source_force"][:, 1]).max() > 1e3
+    np.testing.assert_array_equal(again["source_force"], first["source_force"])
 
 
 def test_converges_in_the_zone(cache) -> None:  # noqa: ANN001
@@ -375,12 +393,14 @@ def test_gap_ballast_pushes_and_never_pulls(cache) -> None:  # noqa: ANN001
     k, c, gap, dt = 7e7, 8e4, 1e-3, 1e-4
     params = SourceLaw(stiffness=-k, damping=-c, gap=gap, gap_stiffness=k,
                        gap_damping=c).params()  # fmt: skip
-    # z = 1.1 mm > G, but rising 1 m/s: the closed ballast would pull 73 kN
-    force, slope = _piecewise(1.1e-3, 1.2e-3, params, dt)
-    assert force == pytest.approx(-k * 1.1e-3 - c * (1.1e-3 - 1.2e-3) / dt, rel=1e-12)
-    assert slope == pytest.approx(-k - c / dt, rel=1e-12)
+    # z = 1.1 mm > G, but rising 1 m/s (BDF2 from 1.2 and 1.3 mm): closed, it would pull 73 kN
+    rising = np.array([1.2e-3, 1.3e-3])
+    force, slope = _piecewise(1.1e-3, rising, params, dt)
+    assert force == pytest.approx(-k * 1.1e-3 - c * (3.3e-3 - 4.8e-3 + 1.3e-3) / (2 * dt),
+                                  rel=1e-12)  # fmt: skip
+    assert slope == pytest.approx(-k - 1.5 * c / dt, rel=1e-12)
     # the scalar solve takes the open side there, and the closed one when it pushes
-    for prev, side in ((1.2e-3, 3), (1.0e-3, 2)):
+    for prev, side in ((rising, 3), (np.array([1.0e-3, 0.9e-3]), 2)):
         free = 1.1e-3 + 1e-12 * _piecewise(1.1e-3, prev, params, dt)[0]
         p, where = _solve_law(free, 1e-12, params, prev, dt)
         assert where == side
@@ -391,5 +411,6 @@ def test_gap_ballast_pushes_and_never_pulls(cache) -> None:  # noqa: ANN001
     r = rows.receivers(out)
     z, force = r["sleeper_displacement"][:, 0], r["correction_force"][:, 0]
     b = TRACK.ballast
-    ballast = b.stiffness_z * z + b.damping_z * np.diff(z, prepend=z[0]) / 2e-4 - force
-    assert (z > 2e-4).sum() > 50 and ballast[1:].min() > -1e-6 * P0  # (step 0: no rate here)
+    rate = (3 * z[2:] - 4 * z[1:-1] + z[:-2]) / (2 * 2e-4)  # the law's BDF2 rate
+    ballast = b.stiffness_z * z[2:] + b.damping_z * rate - force[2:]
+    assert (z > 2e-4).sum() > 50 and ballast.min() > -1e-6 * P0

@@ -195,7 +195,7 @@ def _advance_vehicle(
                 comp[i, j] = amat[i, j]
             comp[i, i] = amat[i, i] + cw[i]
             p[i] = fstate[i, _F_P]  # the prediction the coupled solve starts from
-        _solve_coupled(f, comp, params, p, iters, solve_work, fstate[:, _F_S], dt)
+        _solve_coupled(f, comp, params, p, iters, solve_work, fstate[:, _F_S : _F_S + 2], dt)
         # (4): the new state and the ring buffers.
         ring = (ring - 1) % n_lags
         for i in range(n_unknowns):
@@ -223,6 +223,7 @@ def _advance_vehicle(
             else:
                 z = math.nan
                 # The law's previous deflection (its rate terms): delta = -(w + known).
+                fstate[i, _F_S + 1] = fstate[i, _F_S]  # two steps back (BDF2 rates)
                 fstate[i, _F_S] = -(w + roughness[k, i])
             fstate[i, _F_P] = p[i]
             fstate[i, _F_W] = w

@@ -47,53 +47,65 @@ LAW_HERTZ, LAW_LINEAR, LAW_PIECEWISE = 0.0, 1.0, 2.0
 
 
 @_jit
-def _piecewise(delta: float, prev: float, params: Real, dt: float) -> tuple[float, float]:
+def _rate(delta: float, prev: Real, dt: float) -> tuple[float, float]:
+    """Rate of the deflection and its slope in ``delta``: BDF2 on the step grid.
+
+    ``(3 delta - 4 prev[0] + prev[1]) / (2 dt)``, ``prev`` the deflections one and two
+    steps back: second order, as the convolutions of eq. (40) (a backward difference
+    was first order, and its error dominated a defect's effect on the force).
+    """
+    return (3.0 * delta - 4.0 * prev[0] + prev[1]) / (2.0 * dt), 1.5 / dt
+
+
+@_jit
+def _piecewise(delta: float, prev: Real, params: Real, dt: float) -> tuple[float, float]:
     """Return force and slope of the piecewise-linear law (``LAW_PIECEWISE``) at ``delta``.
 
-    ``P = P_ref + k (delta - delta_ref) + c (delta - delta_prev) / dt``, and while
-    ``delta > gap`` also ``+ [k_gap (delta - gap) + c_gap (delta - delta_prev) / dt]_+``:
-    the gap's contact (a hanging sleeper on its ballast) pushes and never pulls.
+    ``P = P_ref + k (delta - delta_ref) + c delta'``, and while ``delta > gap`` also
+    ``+ [k_gap (delta - gap) + c_gap delta']_+``: the gap's contact (a hanging sleeper
+    on its ballast) pushes and never pulls. ``delta'`` is :func:`_rate` (BDF2).
     """
-    p = (
-        params[_P_PREF]
-        + params[_P_KLIN] * (delta - params[_P_DREF])
-        + params[_P_DAMP] * (delta - prev) / dt
-    )
-    slope = params[_P_KLIN] + params[_P_DAMP] / dt
+    rate, drate = _rate(delta, prev, dt)
+    p = params[_P_PREF] + params[_P_KLIN] * (delta - params[_P_DREF]) + params[_P_DAMP] * rate
+    slope = params[_P_KLIN] + params[_P_DAMP] * drate
     if delta > params[_P_GAP]:
-        extra = params[_P_KGAP] * (delta - params[_P_GAP]) + params[_P_DGAP] * (delta - prev) / dt
+        extra = params[_P_KGAP] * (delta - params[_P_GAP]) + params[_P_DGAP] * rate
         if extra > 0.0:
             p += extra
-            slope += params[_P_KGAP] + params[_P_DGAP] / dt
+            slope += params[_P_KGAP] + params[_P_DGAP] * drate
     return p, slope
 
 
 @_jit
 def _solve_law(
-    free: float, compliance: float, params: Real, prev: float, dt: float
+    free: float, compliance: float, params: Real, prev: Real, dt: float
 ) -> tuple[float, int]:
-    """Solve ``P = law(free - compliance P)`` for one unknown of any law: (P, iterations)."""
+    """Solve ``P = law(free - compliance P)`` for one unknown of any law: (P, iterations).
+
+    ``prev``: the unknown's deflections one and two steps back (the rate terms of
+    ``LAW_PIECEWISE``; unused by the wheels' laws).
+    """
     if params[_P_LAW] != LAW_PIECEWISE:
         return _solve_contact(free, compliance, params)
     # Affine on each side of the gap: P = alpha + beta delta; take the consistent side.
-    d1 = params[_P_DAMP] / dt
-    alpha = params[_P_PREF] - params[_P_KLIN] * params[_P_DREF] - d1 * prev
-    beta = params[_P_KLIN] + d1
+    # The rate is affine too: delta' = r1 delta + r0.
+    r0, r1 = _rate(0.0, prev, dt)
+    alpha = params[_P_PREF] - params[_P_KLIN] * params[_P_DREF] + params[_P_DAMP] * r0
+    beta = params[_P_KLIN] + params[_P_DAMP] * r1
     delta = (free - compliance * alpha) / (1.0 + compliance * beta)
     if delta <= params[_P_GAP]:
         return alpha + beta * delta, 1
     open_p = alpha + beta * delta
-    d2 = params[_P_DGAP] / dt
-    alpha -= params[_P_KGAP] * params[_P_GAP] + d2 * prev
-    beta += params[_P_KGAP] + d2
+    alpha += params[_P_DGAP] * r0 - params[_P_KGAP] * params[_P_GAP]
+    beta += params[_P_KGAP] + params[_P_DGAP] * r1
     delta = (free - compliance * alpha) / (1.0 + compliance * beta)
-    if params[_P_KGAP] * (delta - params[_P_GAP]) + d2 * (delta - prev) < 0.0:
+    if params[_P_KGAP] * (delta - params[_P_GAP]) + params[_P_DGAP] * (r1 * delta + r0) < 0.0:
         return open_p, 3  # past the gap but the contact would pull: it is open
     return alpha + beta * delta, 2
 
 
 @_jit
-def _law(delta: float, params: Real, prev: float = 0.0, dt: float = 1.0) -> tuple[float, float]:
+def _law(delta: float, params: Real, prev: Real, dt: float) -> tuple[float, float]:
     """Force and its slope at the deflection ``delta`` (eq. (4), linear, or piecewise)."""
     if params[_P_LAW] == LAW_PIECEWISE:
         return _piecewise(delta, prev, params, dt)
@@ -305,7 +317,7 @@ def solve_coupled_contact(
         params[i, :8] = _contact_params(contact, loads[i], contact_law, 1.0, "wheel")
     p = np.zeros(n)
     iters = np.zeros(n)
-    _solve_coupled(f, comp, params, p, iters, np.zeros((5 + n, n)), np.zeros(n), 1.0)
+    _solve_coupled(f, comp, params, p, iters, np.zeros((5 + n, n)), np.zeros((n, 2)), 1.0)
     return p, iters
 
 
@@ -314,7 +326,8 @@ class SourceLaw:
     """The law of an unknown past the wheels (a local support defect's correction force).
 
     In terms of the displacement ``w`` at the unknown's receiver (downward) and its
-    step-to-step rate ``(w_n - w_{n-1}) / dt``, the force is::
+    rate, BDF2 on the step grid ``(3 w_n - 4 w_{n-1} + w_{n-2}) / (2 dt)`` (second
+    order, as the convolutions), the force is::
 
         P = p_ref - stiffness (w - w_ref) - damping dw/dt
             + [w < -gap] [-(gap_stiffness (w + gap) + gap_damping dw/dt)]_+

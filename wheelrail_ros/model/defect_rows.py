@@ -243,7 +243,8 @@ class DefectRows:
         stepper._buf[n * 2 * n_lags :] = np.repeat(extra, 2 * n_lags)  # noqa: SLF001
         state = stepper._fstate  # noqa: SLF001
         state[n:, _F_P], state[n:, _F_W] = extra, w_u
-        state[n:, _F_S] = -w_u  # the laws' previous deflection (-(w + known))
+        # The laws' deflections (-(w + known)) one and two steps back: at rest.
+        state[n:, _F_S] = state[n:, _F_S + 1] = -w_u
         return every
 
     def receivers(self, out: dict[str, Real]) -> dict[str, Real]:

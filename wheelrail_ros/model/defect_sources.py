@@ -30,10 +30,10 @@ All of them are Green functions of the *periodic* track, which decay within the
 usual memory; the long ringing of a voided sleeper comes out of the feedback
 through the correction forces and is not truncated by the memory.
 
-The laws are :class:`~.coupled_contact.SourceLaw` (the stepper's backward-difference
-rates). A **gap** ``G`` (a hanging sleeper) removes the regular ballast's force and
-puts the gap ballast's ``[k_g (z - G) + c_g z']_+`` back while ``z > G`` (it pushes
-and never pulls).
+The laws are :class:`~.coupled_contact.SourceLaw` (BDF2 rates on the step grid,
+second order as the convolutions). A **gap** ``G`` (a hanging sleeper) removes the
+regular ballast's force and puts the gap ballast's ``[k_g (z - G) + c_g z']_+`` back
+while ``z > G`` (it pushes and never pulls).
 
 **Zone of influence.** A wheel and a defect sleeper farther apart than ``zone``
 (default :data:`DEFAULT_ZONE`, m) do not interact: their rows are dropped. The
