@@ -13,8 +13,9 @@ of main before a change) for the baseline in the same run, alternating:
   the call in a fresh child each, with no warm-up, as a user's next
   ``wheelrail precompute --speed 30`` makes it (numba imported and its kernels
   loaded from numba's cache inside the call); the same two calls again in a child
-  with numba warm; and the new speed with numba's cache empty (``NUMBA_CACHE_DIR``
-  a new directory), as on the first use after a fresh install;
+  with numba warm; and, as after a fresh install (``NUMBA_CACHE_DIR`` and the
+  cache new directories), the default precompute (compiling what it uses) then
+  the new speed in its own process;
 * ``precompute RSS``: peak RSS of ``wheelrail precompute -o FILE`` (default);
 * ``load``: ``load_green_matrix`` of the default file, in-process (best of 5,
   after one load that verifies and records the checksum), and a whole process
@@ -128,10 +129,14 @@ def _new_settings(tree: Path | None, cache: Path, fresh_numba: Path | None) -> d
     warm, _ = _run(_WARM_NEW, [json.dumps(_NEW_SETTINGS)], env)
     for name, (wall, cpu) in warm.items():
         out[name].update(warm_wall=wall, warm_cpu=cpu)
-    if fresh_numba is not None:  # as after a fresh install: numba's cache empty
-        forget()
-        env = dict(env, NUMBA_CACHE_DIR=str(fresh_numba))
+    if fresh_numba is not None:
+        # After a fresh install (numba's cache and the wheelrail cache empty): the first
+        # precompute compiles the kernels it uses; then the new speed, in its own process.
+        env = dict(_env(tree, cache.with_name(cache.name + "-install")),
+                   NUMBA_CACHE_DIR=str(fresh_numba))  # fmt: skip
+        _, first = _run(_FIRST, [], env)
         out["speed"]["install"], _ = _run(_FRESH, [json.dumps(_NEW_SETTINGS["speed"])], env)
+        out["speed"]["install"]["first"] = first
     return out
 
 
@@ -238,7 +243,8 @@ def main(argv: list[str] | None = None) -> int:  # noqa: C901, PLR0915
                       f"{r['cpu']:.2f} s CPU (whole process {r['process']:.2f} s); numba warm: "
                       f"{r['warm_wall']:.2f} s wall, {r['warm_cpu']:.2f} s CPU", flush=True)
             first = new["speed"]["install"]
-            print(f"{name}: new speed as after a fresh install (numba cache empty): call "
+            print(f"{name}: after a fresh install (numba cache empty), the default precompute "
+                  f"{first['first']:.2f} s (whole process, compiling); then the new speed: call "
                   f"{first['wall']:.2f} s wall, {first['cpu']:.2f} s CPU", flush=True)
             path = tmp / f"p-{name}.file"
             rss = _rss_child(_PRECOMPUTE, [str(path)], _env(tree, tmp / f"p-{name}"))
@@ -319,7 +325,9 @@ def _rows(results: dict[str, dict], gflops: float) -> list[dict]:
     first = new["new_speed"]["install"]
     row("new speed after a fresh install", "(no multi-second compile)", 1.0, "s", first["wall"],
         base.get("new_speed", {}).get("install", {}).get("wall"),
-        f"{first['cpu']:.2f} s CPU; numba's cache empty: the kernels are compiled")
+        f"{first['cpu']:.2f} s CPU; numba's cache empty before the first (default) precompute, "
+        f"which took {first['first']:.1f} s with its compiles; the new speed compiles nothing "
+        "more if the table's array type is the one compiled")  # fmt: skip
     row("precompute peak RSS", "<= 0.5 GB", 0.5, "GB", new["rss"], base.get("rss"),
         "whole process (imports ~0.2 GB)")
     row("load the default matrix", "(mapped)", 0.35, "s", new["load"], base.get("load"),
