@@ -190,7 +190,7 @@ def _rail_rows(table, nodes, weights, d, positions, offset, step, grid, out):  #
         # m - 1) where it left it (no copy), and a column's entries are contiguous in s.
         load = np.empty(n_rows + hi - lo)  # the load's offset in its bay (-1: none)
         other = np.empty((n, n_rows + hi - lo))  # the entries' other bases, transposed
-        u = np.empty((n, n_rows))
+        u = np.empty((1, n_rows))
         cols = np.empty((hi - lo, n_rows))  # the chunk's columns, each contiguous
         for m in range(lo, hi):
             s0 = hi - 1 - m
@@ -254,7 +254,10 @@ def _rail_column(table, nodes, weights, d, positions, offset, step, m, row_basis
                  other, u, col):  # fmt: skip
     """Column m of :func:`_rail_rows` into ``col``, from the entries' kinds and bases.
 
-    Entry r's other basis is ``other[:, s0 + r]`` (:func:`_rail_classify`).
+    Entry r's other basis is ``other[:, s0 + r]`` (:func:`_rail_classify`). For a run of
+    rows, per node c of the other side, the sum over the row's own basis takes four of
+    its nodes per pass over the run (a quarter of the loads and stores of one pass per
+    node pair), then adds its product with the other basis' c-th value.
     """
     n = nodes.size
     n_rows = positions.size
@@ -270,34 +273,36 @@ def _rail_column(table, nodes, weights, d, positions, offset, step, m, row_basis
         count = end - r  # loops from 0 over row slices: they vectorise (no index wraparound)
         if k >= 0:
             tm = table[k // 2, m]
-            for c in range(n):
-                dst = u[c, r:end]
-                for i in range(count):
-                    dst[i] = 0.0
-            if k % 2 == 0:  # the row is the response: sum over a
-                for a in range(n):
-                    src = row_basis[a, r:end]
-                    for b in range(n):
-                        t = tm[a, b]
-                        dst = u[b, r:end]
-                        for i in range(count):
-                            dst[i] += t * src[i]
-            else:  # the row is the load: sum over b
-                for a in range(n):
-                    dst = u[a, r:end]
-                    for b in range(n):
-                        t = tm[a, b]
-                        src = row_basis[b, r:end]
-                        for i in range(count):
-                            dst[i] += t * src[i]
             total = col[r:end]
             for i in range(count):
                 total[i] = 0.0
-            for c in range(n):
-                uc = u[c, r:end]
+            acc = u[0, r:end]  # sum over the row's side, per node c of the other side
+            even = k % 2 == 0
+            for c in range(n):  # c: the other side's node
+                for i in range(count):
+                    acc[i] = 0.0
+                a = 0
+                while a + 4 <= n:  # four rows of the basis per pass over the run
+                    if even:
+                        t0, t1, t2, t3 = tm[a, c], tm[a + 1, c], tm[a + 2, c], tm[a + 3, c]
+                    else:
+                        t0, t1, t2, t3 = tm[c, a], tm[c, a + 1], tm[c, a + 2], tm[c, a + 3]
+                    s0_ = row_basis[a, r:end]
+                    s1_ = row_basis[a + 1, r:end]
+                    s2_ = row_basis[a + 2, r:end]
+                    s3_ = row_basis[a + 3, r:end]
+                    for i in range(count):
+                        acc[i] += t0 * s0_[i] + t1 * s1_[i] + t2 * s2_[i] + t3 * s3_[i]
+                    a += 4
+                while a < n:
+                    t0 = tm[a, c] if even else tm[c, a]
+                    s0_ = row_basis[a, r:end]
+                    for i in range(count):
+                        acc[i] += t0 * s0_[i]
+                    a += 1
                 oc = other[c, s0 + r : s0 + end]
                 for i in range(count):
-                    total[i] += uc[i] * oc[i]
+                    total[i] += acc[i] * oc[i]
         elif k == -2:
             for i in range(r, end):
                 col[i] = math.nan
