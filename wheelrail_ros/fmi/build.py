@@ -403,18 +403,16 @@ def build_fmu(
 
 def _default_precision(source: object) -> str:
     """Return the representation the Python stepper for ``source`` uses by default."""
-    import inspect
-
-    from ..model import green_rows
-    from ..model.stepper import Stepper
+    from ..model._weights import default_weights
 
     names = {v: k for k, v in _WEIGHTS.items()}
-    if isinstance(source, VehicleGreen):
-        return names.get(getattr(green_rows, "DEFAULT_WEIGHTS", "exact"), "float64")
     if hasattr(source, "speeds"):  # a provider brings its own rows
         rows = getattr(source, "weights", None)
         return names.get(getattr(rows, "representation", "exact"), "float64")
-    return names[inspect.signature(Stepper).parameters["weights"].default]
+    settings = getattr(source, "settings", None)
+    if settings is None:  # a file: its header (mapped, not read)
+        settings = load_green_matrix(source).settings
+    return names[default_weights(settings.dt)]  # Stepper's and PeriodicRows' default
 
 
 def _per_wheel(name: str, value: object, kind: type, n: int) -> list:

@@ -18,12 +18,27 @@ import numpy.typing as npt
 Real = npt.NDArray[np.float64]
 
 REPRESENTATIONS = ("shaped16", "exact", "mixed")
+SHAPED16_MAX_DT = 40e-6
+"""The largest step (s) at which the steppers default to ``"shaped16"`` (default_weights)."""
 # The float64 head of "shaped16": the lags of the row's peak, where the force's second
 # differences at an impact meet the largest weights.
 SHAPED16_HEAD_S = 3.2e-3
 # Largest |integer| the rounding aims at: error feedback adds at most 1.5 units
 # to a weight, so 32000 leaves room below the int16 limit 32767.
 SHAPED16_RANGE = 32000.0
+
+
+def default_weights(dt: float) -> str:
+    """Return the default representation of the steppers' weights for the step ``dt`` (s).
+
+    ``"shaped16"`` up to :data:`SHAPED16_MAX_DT`, else ``"exact"``. Its rounding error
+    grows about as dt squared: the contact force against the exact weights over a
+    1.5 mm x 120 mm wheel flat that lifts the wheel off (UIC60, 24 m/s, memory 0.1 s)
+    is 2.1e-7 at 25 us, 7.8e-7 at 40 us, 9.7e-7 at 50 us and 4.9e-6 at 100 us
+    (3.5e-8 to 7.0e-7 over a 12 um / 60 mm corrugation). At a coarser step the rows
+    are short and exact weights cost little.
+    """
+    return "shaped16" if dt <= SHAPED16_MAX_DT * (1.0 + 1e-9) else "exact"
 
 
 @dataclasses.dataclass(frozen=True)

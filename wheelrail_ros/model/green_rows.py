@@ -47,15 +47,15 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from ._weights import REPRESENTATIONS, WeightRows, stack_rows, weight_rows
+from ._weights import REPRESENTATIONS, WeightRows, default_weights, stack_rows, weight_rows
 from .stepper import convolution_weights
 from .vehicle_green import VehicleGreen
 
 Real = npt.NDArray[np.float64]
 PRECISIONS = ("double", "mixed")
-DEFAULT_WEIGHTS = "exact"
-"""The weight representation of the N-wheel stepper: the one-wheel Stepper's default (they
-change together, so that one wheel through either is the same)."""
+DEFAULT_WEIGHTS = default_weights
+"""The default weight representation of the N-wheel stepper for a step dt: the one-wheel
+Stepper's (:func:`~._weights.default_weights`), so that one wheel through either is the same."""
 
 
 def weight_stack(
@@ -123,7 +123,8 @@ class PeriodicRows:
         With ``"mixed"``: the lag (s) from which a wheel's own weights are float32.
     weights : {"shaped16", "exact", "mixed"}, optional
         The representation (:mod:`._history`); default: ``"mixed"`` with
-        ``precision="mixed"``, else :data:`DEFAULT_WEIGHTS`.
+        ``precision="mixed"``, else :func:`~._weights.default_weights` of dt
+        (``"shaped16"`` up to 40 us, ``"exact"`` above).
     """
 
     max_chunk = 1 << 30
@@ -148,7 +149,7 @@ class PeriodicRows:
         self.n_rows = n_rows
         self.n_lags = n_lags
         if weights is None:
-            weights = "mixed" if precision == "mixed" else DEFAULT_WEIGHTS
+            weights = "mixed" if precision == "mixed" else default_weights(s.dt)
         own = min(n_lags, max(1, round(tail_float32_after / s.dt)))
         splits = [own if d == 0.0 else 1 for _, d in green.keys]
         self.weights = weight_stack(green.matrices, s.dt, weights, splits)

@@ -56,6 +56,7 @@ from ._layout import (  # noqa: F401 - layouts re-used by the N-wheel stepper
 from ._weights import (
     REPRESENTATIONS,
     WeightRows,
+    default_weights,
     exact_from_green,
     shaped16_from_green,
     weight_rows,
@@ -194,16 +195,17 @@ class Stepper:
         Also convolve the sleeper matrix for the displacement of the sleeper
         nearest the contact point (NaN otherwise); it costs about a third more
         per step.
-    weights : {"exact", "shaped16", "mixed"}
-        How the convolution weights are held (:mod:`._history`). ``"exact"``
-        (default): every weight float64. ``"shaped16"``: the lags below 3.2 ms and
-        the last two in float64, the others 16-bit with second-order error
-        feedback: a quarter of the bytes per step (about 3x faster where stepping
-        is bound by memory bandwidth), the contact force within 2.1e-7 of the
-        exact weights at dt = 25 us even over a wheel flat that lifts the wheel
-        off (the error grows with dt: 4.6e-6 at 0.1 ms); the FMU built with
-        ``--precision shaped16`` holds the same rows. ``"mixed"``: float64 up to
-        ``tail_float32_after``, float32 after (the FMU's ``precision="mixed"``).
+    weights : {"shaped16", "exact", "mixed"}, optional
+        How the convolution weights are held (:mod:`._history`). Default
+        :func:`~._weights.default_weights` of dt: ``"shaped16"`` up to dt = 40 us,
+        ``"exact"`` above. ``"shaped16"``: the lags below 3.2 ms and the last two
+        in float64, the others 16-bit with second-order error feedback: a quarter
+        of the bytes per step (about 2x faster: stepping is bound by memory
+        bandwidth), the contact force within 2.1e-7 of the exact weights at
+        dt = 25 us even over a wheel flat that lifts the wheel off (7.8e-7 at
+        40 us; it grows about as dt squared). ``"exact"``: every weight float64.
+        ``"mixed"``: float64 up to ``tail_float32_after``, float32 after. The FMU
+        holds the same rows as this default (``wheelrail fmu --precision``).
     tail_float32_after : float, optional
         The lag time (s) from which ``"mixed"`` stores float32; giving it implies
         ``weights="mixed"`` (:func:`round_tail` gives the same doubles).
@@ -220,7 +222,7 @@ class Stepper:
         start: float = 0.0,
         initial: str = "rest",
         sleeper: bool = False,
-        weights: str = "exact",
+        weights: str | None = None,
         tail_float32_after: float | None = None,
     ) -> None:
         if coupling not in COUPLINGS:
@@ -252,6 +254,8 @@ class Stepper:
             )
         self.start = float(start)
         self._start_index = round(k)
+        if weights is None:
+            weights = "mixed" if tail_float32_after is not None else default_weights(s.dt)
         if weights not in REPRESENTATIONS:
             raise ValueError(
                 f"weights must be one of {', '.join(REPRESENTATIONS)}, got {weights!r}"

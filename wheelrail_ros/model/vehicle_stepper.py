@@ -152,7 +152,7 @@ class VehicleStepper:
     weights : {"shaped16", "exact", "mixed"}, optional
         With a :class:`VehicleGreen`: the representation of the weights
         (:mod:`._history`); default ``"mixed"`` for ``precision="mixed"``, else the
-        one-wheel Stepper's default (:data:`~.green_rows.DEFAULT_WEIGHTS`).
+        one-wheel Stepper's default (:func:`~._weights.default_weights` of dt).
     speed : float, optional
         The speed at t = 0 (and before it, for the preloaded history), m/s; with
         a provider that serves a range of speeds (default: the lowest). A
