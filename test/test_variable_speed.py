@@ -16,8 +16,8 @@ import pytest
 
 from wheelrail_ros.model import excitation as ex
 from wheelrail_ros.model import green_matrix as gm
-from wheelrail_ros.model import green_rows, parameters
 from wheelrail_ros.model import green_table as gt
+from wheelrail_ros.model import parameters
 from wheelrail_ros.model import speed_profile as sp
 from wheelrail_ros.model import speed_rows as sr
 from wheelrail_ros.model import speed_simulation as ssim
@@ -25,6 +25,7 @@ from wheelrail_ros.model import stepper as st
 from wheelrail_ros.model import vehicle_green as vg
 from wheelrail_ros.model import vehicle_simulation as vsim
 from wheelrail_ros.model import vehicle_stepper as vs
+from wheelrail_ros.model._weights import default_weights
 
 CHEAP = gm.GreenMatrixSettings(speed=25, dt=1e-4, memory=0.05, fmax_hz=2000, df_hz=4, nodes=10)
 
@@ -75,7 +76,7 @@ def test_simulate_speed_at_constant_speed_is_simulate_vehicle(model, table, offs
     # The weights of simulate_vehicle's rows (the default): with shaped16 in both, the
     # forces agree to 3e-14 too (measured with the default flipped).
     rows = sr.SpeedRows(table, offsets, [20.0, 25.0, 30.0], rows_per_bay=240,
-                        weights=green_rows.DEFAULT_WEIGHTS)  # fmt: skip
+                        weights=default_weights(CHEAP.dt))  # fmt: skip
     flat = sp.SpeedProfile.constant_acceleration(25.0, 0.0, 0.06)
     b = ssim.simulate_speed(rows, model.wheel, model.contact, flat, 0.06, rough, own, start=0.3)
     assert a.offsets == b.offsets and a.defects is None and b.defects is None

@@ -53,9 +53,6 @@ from .vehicle_green import VehicleGreen
 
 Real = npt.NDArray[np.float64]
 PRECISIONS = ("double", "mixed")
-DEFAULT_WEIGHTS = default_weights
-"""The default weight representation of the N-wheel stepper for a step dt: the one-wheel
-Stepper's (:func:`~._weights.default_weights`), so that one wheel through either is the same."""
 
 
 def weight_stack(
