@@ -63,6 +63,7 @@ try:  # numba compiles the step loops; without it the same code runs as Python.
             cache=True, nogil=True, error_model="numpy", fastmath={"reassoc", "contract"}
         )(func)
 
+
     HAVE_NUMBA = True
 except ImportError:  # pragma: no cover - exercised only without numba
 
@@ -146,9 +147,15 @@ def history_range(
 
 
 # -- several rows over one window --------------------------------------------------------
+# The rows are sliced inside these sums, from the whole array and the row numbers: views
+# made by the caller and passed in cost ~70 ns a call (reference counts, arguments).
 @_jit_sum
-def _dot4(w0, w1, w2, w3, x) -> tuple[float, float, float, float]:  # noqa: ANN001
-    """Four sums ``sum_k w_q[k] x[k]`` in one pass over ``x`` (zero-based views)."""
+def _dot4(
+    a: npt.NDArray, r0: int, r1: int, r2: int, r3: int, window: Real, first: int, last: int
+) -> tuple[float, float, float, float]:
+    """``sum_{first<=m<last} a[r_q, m] window[m-1]`` for four rows, in one pass."""
+    w0, w1, w2, w3 = a[r0, first:last], a[r1, first:last], a[r2, first:last], a[r3, first:last]
+    x = window[first - 1 : last - 1]
     t0 = t1 = t2 = t3 = 0.0
     for k in range(x.size):
         xk = x[k]
@@ -160,14 +167,29 @@ def _dot4(w0, w1, w2, w3, x) -> tuple[float, float, float, float]:  # noqa: ANN0
 
 
 @_jit_sum
-def _dot2(w0, w1, x) -> tuple[float, float]:  # noqa: ANN001
-    """Two sums ``sum_k w_q[k] x[k]`` in one pass over ``x`` (zero-based views)."""
+def _dot2(
+    a: npt.NDArray, r0: int, r1: int, window: Real, first: int, last: int
+) -> tuple[float, float]:
+    """``sum_{first<=m<last} a[r_q, m] window[m-1]`` for two rows, in one pass."""
+    w0, w1 = a[r0, first:last], a[r1, first:last]
+    x = window[first - 1 : last - 1]
     t0 = t1 = 0.0
     for k in range(x.size):
         xk = x[k]
         t0 += np.float64(w0[k]) * xk
         t1 += np.float64(w1[k]) * xk
     return t0, t1
+
+
+@_jit_sum
+def _dot1(a: npt.NDArray, r0: int, window: Real, first: int, last: int) -> float:
+    """``sum_{first<=m<last} a[r0, m] window[m-1]`` (:func:`history_part` of one row)."""
+    w = a[r0, first:last]
+    x = window[first - 1 : last - 1]
+    total = 0.0
+    for k in range(w.size):
+        total += np.float64(w[k]) * x[k]
+    return total
 
 
 @_jit
@@ -180,13 +202,11 @@ def _part_rows(
     ``c_t = scale[rows[t]]`` if ``scaled``, else 1. Rows are summed four, then two at
     a time in one pass over the window.
     """
-    x = window[first - 1 : last - 1]
     t = q
     while t + 4 <= q + n:
         s0, s1, s2, s3 = _dot4(
-            a[rows[t], first:last], a[rows[t + 1], first:last], a[rows[t + 2], first:last],
-            a[rows[t + 3], first:last], x,
-        )  # fmt: skip
+            a, rows[t], rows[t + 1], rows[t + 2], rows[t + 3], window, first, last
+        )
         if scaled:
             s0 *= scale[rows[t]]
             s1 *= scale[rows[t + 1]]
@@ -198,7 +218,7 @@ def _part_rows(
         out[t + 3] += s3
         t += 4
     if t + 2 <= q + n:
-        s0, s1 = _dot2(a[rows[t], first:last], a[rows[t + 1], first:last], x)
+        s0, s1 = _dot2(a, rows[t], rows[t + 1], window, first, last)
         if scaled:
             s0 *= scale[rows[t]]
             s1 *= scale[rows[t + 1]]
@@ -206,7 +226,7 @@ def _part_rows(
         out[t + 1] += s1
         t += 2
     if t < q + n:
-        s0 = history_part(a[rows[t]], window, first, last)
+        s0 = _dot1(a, rows[t], window, first, last)
         out[t] += scale[rows[t]] * s0 if scaled else s0
 
 
@@ -219,48 +239,55 @@ def history_rows(
     last: Real,
     split: npt.NDArray[np.int64],
     rows: npt.NDArray[np.int64],
-    n: int,
-    lo: int,
-    hi: int,
+    starts: npt.NDArray[np.int64],
+    lo: npt.NDArray[np.int64],
+    hi: npt.NDArray[np.int64],
+    n_groups: int,
     window: Real,
     out: Real,
 ) -> None:
-    """``out[t] = sum_{lo<=m<hi, m>=1} w[rows[t], m] window[m-1]`` for ``t < n``, one pass.
+    """``out[t] = sum_{lo_g<=m<hi_g, m>=1} w[rows[t], m] window[m-1]``, rows read together.
 
-    :func:`history_range` for several rows of a :class:`WeightRows` stack over the
-    same window and lag range. Each part of the rows (head, body or tail, last) is
-    read together with one pass over the window (the N-wheel kernel: every receiver
-    of a source, every interpolation term of a lag block). Consecutive rows with
-    the same ``split`` are summed together. A single row is :func:`history_range`.
+    :func:`history_range` for several rows of a :class:`WeightRows` stack over one
+    window, in groups: group g is the rows ``t`` in ``starts[g] <= t < starts[g + 1]``
+    over the lags ``lo[g] <= m < hi[g]`` (the N-wheel kernel: per source, the rows of
+    every receiver and every interpolation term of each lag block). Each part of a
+    group's rows (head, body or tail, last) is read together, with one pass over the
+    window; consecutive rows with the same ``split`` are summed together. A group of
+    one row is :func:`history_range`.
     """
-    if n == 1:
-        out[0] = history_range(head, body, scale, tail, last, split, rows[0], lo, hi, window)
-        return
     n_last = last.shape[1]
     n_lags = body.shape[1] if n_last > 0 else max(head.shape[1], body.shape[1], tail.shape[1])
-    lo = max(lo, 1)
-    hi = min(hi, n_lags)
     e = n_lags - n_last
-    for t in range(n):
-        out[t] = 0.0
-    if hi <= lo:
-        return
-    q = 0
-    while q < n:
-        s = split[rows[q]]
-        r = q + 1
-        while r < n and split[rows[r]] == s:
-            r += 1
-        if min(hi, s) > lo:
-            _part_rows(head, rows, q, r - q, lo, min(hi, s), window, out, scale, False)
-        a = max(lo, s)
-        b = min(hi, e)
-        if b > a:
-            if body.shape[1] > 0:
-                _part_rows(body, rows, q, r - q, a, b, window, out, scale, True)
-            else:
-                _part_rows(tail, rows, q, r - q, a, b, window, out, scale, False)
-        for t in range(q, r):
-            for m in range(max(lo, e), hi):
-                out[t] += last[rows[t], m - e] * window[m - 1]
-        q = r
+    for g in range(n_groups):
+        t0, t1 = starts[g], starts[g + 1]
+        if t1 - t0 == 1:
+            out[t0] = history_range(
+                head, body, scale, tail, last, split, rows[t0], lo[g], hi[g], window
+            )
+            continue
+        first = max(lo[g], 1)
+        end = min(hi[g], n_lags)
+        for t in range(t0, t1):
+            out[t] = 0.0
+        if end <= first:
+            continue
+        q = t0
+        while q < t1:
+            s = split[rows[q]]
+            r = q + 1
+            while r < t1 and split[rows[r]] == s:
+                r += 1
+            if min(end, s) > first:
+                _part_rows(head, rows, q, r - q, first, min(end, s), window, out, scale, False)
+            a = max(first, s)
+            b = min(end, e)
+            if b > a:
+                if body.shape[1] > 0:
+                    _part_rows(body, rows, q, r - q, a, b, window, out, scale, True)
+                else:
+                    _part_rows(tail, rows, q, r - q, a, b, window, out, scale, False)
+            for t in range(q, r):
+                for m in range(max(first, e), end):
+                    out[t] += last[rows[t], m - e] * window[m - 1]
+            q = r

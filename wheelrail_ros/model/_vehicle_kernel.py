@@ -77,7 +77,7 @@ def kernel_work(n_unknowns: int, lo: npt.ArrayLike, hi: npt.ArrayLike) -> tuple:
     return (
         np.zeros((6, u)), np.zeros((5 + u, u)), np.zeros((u, u)), np.zeros((u, u)),
         slot_groups(lo, hi), np.zeros((2, u * n_slots), dtype=np.int64),
-        np.zeros((2, u * n_slots)),
+        np.zeros((2, u * n_slots)), np.zeros((3, n_slots + 1), dtype=np.int64),
     )  # fmt: skip
 
 
@@ -111,6 +111,7 @@ def _advance_vehicle(
     groups: npt.NDArray[np.int64],
     g_idx: npt.NDArray[np.int64],
     g_work: Real,
+    g_bounds: npt.NDArray[np.int64],
 ) -> None:
     """Advance ``roughness.shape[0]`` steps of all unknowns in place; see the module docstring.
 
@@ -119,7 +120,8 @@ def _advance_vehicle(
     unknowns past the wheels, ``roughness[k, u]`` is a known displacement added to
     the receiver's (0 for a plain defect) and ``static_load``/``wheel_in`` are unused.
     ``groups`` are the starts of the runs of term slots with one lag range (and its
-    end), :func:`slot_groups`; ``g_idx`` (2, U L) and ``g_work`` (2, U L) are scratch.
+    end), :func:`slot_groups`; ``g_idx`` (2, U L), ``g_work`` (2, U L) and
+    ``g_bounds`` (3, L + 1) are scratch.
     """
     n_unknowns = fstate.shape[0]
     n_lags = istate[3]
@@ -140,10 +142,12 @@ def _advance_vehicle(
         for j in range(n_unknowns):
             base = 2 * n_lags * j + ring
             window = buf[base : base + n_lags - 1]
+            n_t = 0
+            n_g = 0
             for g in range(groups.size - 1):
                 l0, l1 = groups[g], groups[g + 1]
                 lo, hi = t_lo[l0], t_hi[l0]
-                n_t = 0
+                g_bounds[0, n_g] = n_t
                 for i in range(n_unknowns):
                     for ell in range(l0, l1):
                         r = t_row[k, i, j, ell]
@@ -163,16 +167,21 @@ def _advance_vehicle(
                             g_idx[1, n_t] = i
                             g_work[0, n_t] = c
                             n_t += 1
-                if n_t == 0:
-                    continue
-                history_rows(
-                    head, body, scale, tail, last, split, g_idx[0], n_t, lo, hi, window,
-                    g_work[1],
-                )  # fmt: skip
-                for t in range(n_t):
-                    c = g_work[0, t]
-                    part = g_work[1, t]
-                    b[g_idx[1, t]] += part if c == 1.0 else c * part
+                if n_t > g_bounds[0, n_g]:
+                    g_bounds[1, n_g] = lo
+                    g_bounds[2, n_g] = hi
+                    n_g += 1
+            if n_t == 0:
+                continue
+            g_bounds[0, n_g] = n_t
+            history_rows(
+                head, body, scale, tail, last, split, g_idx[0], g_bounds[0], g_bounds[1],
+                g_bounds[2], n_g, window, g_work[1],
+            )  # fmt: skip
+            for t in range(n_t):
+                c = g_work[0, t]
+                part = g_work[1, t]
+                b[g_idx[1, t]] += part if c == 1.0 else c * part
         # (3): the wheels (eqs. (38)-(39)) and every unknown's law, solved together.
         for i in range(n_unknowns):
             if i >= n_wheels:
