@@ -102,3 +102,23 @@ def test_round_tail_rounds_only_the_far_lags(green):
 def test_build_refuses_an_unknown_precision(green, tmp_path):
     with pytest.raises(ValueError, match="precision must be one of float64, mixed, shaped16"):
         build_fmu(green, tmp_path / "x.fmu", precision="half")
+
+
+def test_default_fmu_holds_the_default_weights_of_its_dt(tmp_path):
+    """build_fmu(precision=None) takes Stepper's default for the matrix's dt (shaped16 at 25 us)."""
+    import dataclasses
+    import zipfile
+
+    from wheelrail_ros.fmi.track_resource import read_resource
+
+    settings = dataclasses.replace(CHEAP, dt=25e-6, memory=0.01)  # 401 lags > 128 + 2
+    green = compute_green_matrix(MODEL.track, settings)
+    path = build_fmu(green, tmp_path / "default.fmu")
+    with zipfile.ZipFile(path) as zf:
+        _, rows = read_resource(zf.read("resources/green.bin"))
+    stepper = Stepper(green, MODEL.wheel, MODEL.contact, sleeper=True)
+    assert stepper.rail_rows.body.shape[1] > 0  # int16 rows: shaped16 at this dt
+    for stack, want in zip(rows.stacks, (stepper.rail_rows, stepper.sleeper_rows), strict=True):
+        for name in ("head", "body", "scale", "tail", "last", "split"):
+            got = getattr(stack, name)
+            np.testing.assert_array_equal(got, np.broadcast_to(getattr(want, name), got.shape))
