@@ -394,17 +394,17 @@ def test_gap_ballast_pushes_and_never_pulls(cache) -> None:  # noqa: ANN001
     params = SourceLaw(stiffness=-k, damping=-c, gap=gap, gap_stiffness=k,
                        gap_damping=c).params()  # fmt: skip
     # z = 1.1 mm > G, but rising 1 m/s (BDF2 from 1.2 and 1.3 mm): closed, it would pull 73 kN
-    rising = np.array([1.2e-3, 1.3e-3])
-    force, slope = _piecewise(1.1e-3, rising, params, dt)
+    rising = (1.2e-3, 1.3e-3)
+    force, slope = _piecewise(1.1e-3, *rising, params, dt)
     assert force == pytest.approx(-k * 1.1e-3 - c * (3.3e-3 - 4.8e-3 + 1.3e-3) / (2 * dt),
                                   rel=1e-12)  # fmt: skip
     assert slope == pytest.approx(-k - 1.5 * c / dt, rel=1e-12)
     # the scalar solve takes the open side there, and the closed one when it pushes
-    for prev, side in ((rising, 3), (np.array([1.0e-3, 0.9e-3]), 2)):
-        free = 1.1e-3 + 1e-12 * _piecewise(1.1e-3, prev, params, dt)[0]
-        p, where = _solve_law(free, 1e-12, params, prev, dt)
+    for prev, side in ((rising, 3), ((1.0e-3, 0.9e-3), 2)):
+        free = 1.1e-3 + 1e-12 * _piecewise(1.1e-3, *prev, params, dt)[0]
+        p, where = _solve_law(free, 1e-12, params, *prev, dt)
         assert where == side
-        assert p == pytest.approx(_piecewise(free - 1e-12 * p, prev, params, dt)[0], rel=1e-9)
+        assert p == pytest.approx(_piecewise(free - 1e-12 * p, *prev, params, dt)[0], rel=1e-9)
     # in a run: the ballast under a 0.2 mm gap never pulls (force from the law's own rate)
     green = _green(cache, 24.0, 2e-4, 0.02, 2000.0)
     _, out, rows = _run(green, [defects.Defect(0.0, gap=2e-4)], 500, -1.2, cache=cache)

@@ -47,25 +47,28 @@ LAW_HERTZ, LAW_LINEAR, LAW_PIECEWISE = 0.0, 1.0, 2.0
 
 
 @_jit
-def _rate(delta: float, prev: Real, dt: float) -> tuple[float, float]:
+def _rate(delta: float, prev1: float, prev2: float, dt: float) -> tuple[float, float]:
     """Rate of the deflection and its slope in ``delta``: BDF2 on the step grid.
 
-    ``(3 delta - 4 prev[0] + prev[1]) / (2 dt)``, ``prev`` the deflections one and two
-    steps back: second order, as the convolutions of eq. (40) (a backward difference
-    was first order, and its error dominated a defect's effect on the force).
+    ``(3 delta - 4 prev1 + prev2) / (2 dt)``, with the deflections one and two steps
+    back: second order, as the convolutions of eq. (40) (a backward difference was
+    first order, and its error dominated a defect's effect on the force). Two floats,
+    not a row: a view made per call costs more than the law.
     """
-    return (3.0 * delta - 4.0 * prev[0] + prev[1]) / (2.0 * dt), 1.5 / dt
+    return (3.0 * delta - 4.0 * prev1 + prev2) / (2.0 * dt), 1.5 / dt
 
 
 @_jit
-def _piecewise(delta: float, prev: Real, params: Real, dt: float) -> tuple[float, float]:
+def _piecewise(
+    delta: float, prev1: float, prev2: float, params: Real, dt: float
+) -> tuple[float, float]:
     """Return force and slope of the piecewise-linear law (``LAW_PIECEWISE``) at ``delta``.
 
     ``P = P_ref + k (delta - delta_ref) + c delta'``, and while ``delta > gap`` also
     ``+ [k_gap (delta - gap) + c_gap delta']_+``: the gap's contact (a hanging sleeper
     on its ballast) pushes and never pulls. ``delta'`` is :func:`_rate` (BDF2).
     """
-    rate, drate = _rate(delta, prev, dt)
+    rate, drate = _rate(delta, prev1, prev2, dt)
     p = params[_P_PREF] + params[_P_KLIN] * (delta - params[_P_DREF]) + params[_P_DAMP] * rate
     slope = params[_P_KLIN] + params[_P_DAMP] * drate
     if delta > params[_P_GAP]:
@@ -78,18 +81,18 @@ def _piecewise(delta: float, prev: Real, params: Real, dt: float) -> tuple[float
 
 @_jit
 def _solve_law(
-    free: float, compliance: float, params: Real, prev: Real, dt: float
+    free: float, compliance: float, params: Real, prev1: float, prev2: float, dt: float
 ) -> tuple[float, int]:
     """Solve ``P = law(free - compliance P)`` for one unknown of any law: (P, iterations).
 
-    ``prev``: the unknown's deflections one and two steps back (the rate terms of
-    ``LAW_PIECEWISE``; unused by the wheels' laws).
+    ``prev1``, ``prev2``: the unknown's deflections one and two steps back (the rate
+    terms of ``LAW_PIECEWISE``; unused by the wheels' laws).
     """
     if params[_P_LAW] != LAW_PIECEWISE:
         return _solve_contact(free, compliance, params)
     # Affine on each side of the gap: P = alpha + beta delta; take the consistent side.
     # The rate is affine too: delta' = r1 delta + r0.
-    r0, r1 = _rate(0.0, prev, dt)
+    r0, r1 = _rate(0.0, prev1, prev2, dt)
     alpha = params[_P_PREF] - params[_P_KLIN] * params[_P_DREF] + params[_P_DAMP] * r0
     beta = params[_P_KLIN] + params[_P_DAMP] * r1
     delta = (free - compliance * alpha) / (1.0 + compliance * beta)
@@ -105,10 +108,12 @@ def _solve_law(
 
 
 @_jit
-def _law(delta: float, params: Real, prev: Real, dt: float) -> tuple[float, float]:
+def _law(
+    delta: float, params: Real, prev1: float, prev2: float, dt: float
+) -> tuple[float, float]:
     """Force and its slope at the deflection ``delta`` (eq. (4), linear, or piecewise)."""
     if params[_P_LAW] == LAW_PIECEWISE:
-        return _piecewise(delta, prev, params, dt)
+        return _piecewise(delta, prev1, prev2, params, dt)
     if params[_P_LAW] == 1.0:
         p = params[_P_PREF] + params[_P_KLIN] * (delta - params[_P_DREF])
         if p > 0.0:
@@ -132,7 +137,7 @@ def _residual(
     """
     n = delta.size
     for j in range(n):
-        p[j], slope[j] = _law(delta[j], params[j], prev[j], dt)
+        p[j], slope[j] = _law(delta[j], params[j], prev[j, 0], prev[j, 1], dt)
     worst = 0.0
     for i in range(n):
         s = delta[i] - f[i]
@@ -216,7 +221,7 @@ def _solve_coupled(
                 coupled = True
     if not coupled:
         for i in range(n):  # each wheel is exactly a single wheel
-            p[i], iters[i] = _solve_law(f[i], comp[i, i], params[i], prev[i], dt)
+            p[i], iters[i] = _solve_law(f[i], comp[i, i], params[i], prev[i, 0], prev[i, 1], dt)
         return
     for i in range(n):
         s = f[i]
@@ -225,7 +230,7 @@ def _solve_coupled(
                 s -= comp[i, j] * p[j]
         trial[i] = s
     for i in range(n):
-        pi, it = _solve_law(trial[i], comp[i, i], params[i], prev[i], dt)
+        pi, it = _solve_law(trial[i], comp[i, i], params[i], prev[i, 0], prev[i, 1], dt)
         step[i] = pi
         iters[i] = it
     # Contact deflections consistent with the others' forces, then Newton on them.
@@ -267,8 +272,8 @@ def _solve_coupled(
             s = f[i]
             for j in range(n):
                 if j != i:
-                    s -= comp[i, j] * _law(delta[j], params[j], prev[j], dt)[0]
-            pi, _ = _solve_law(s, comp[i, i], params[i], prev[i], dt)
+                    s -= comp[i, j] * _law(delta[j], params[j], prev[j, 0], prev[j, 1], dt)[0]
+            pi, _ = _solve_law(s, comp[i, i], params[i], prev[i, 0], prev[i, 1], dt)
             delta[i] = s - comp[i, i] * pi
         new = _residual(delta, f, comp, params, p, res, slope, prev, dt)
         if not new < norm:
