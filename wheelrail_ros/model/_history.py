@@ -181,17 +181,6 @@ def _dot2(
     return t0, t1
 
 
-@_jit_sum
-def _dot1(a: npt.NDArray, r0: int, window: Real, first: int, last: int) -> float:
-    """``sum_{first<=m<last} a[r0, m] window[m-1]`` (:func:`history_part` of one row)."""
-    w = a[r0, first:last]
-    x = window[first - 1 : last - 1]
-    total = 0.0
-    for k in range(w.size):
-        total += np.float64(w[k]) * x[k]
-    return total
-
-
 @_jit
 def _part_rows(
     a: npt.NDArray, rows: npt.NDArray[np.int64], q: int, n: int, first: int, last: int,
@@ -226,7 +215,7 @@ def _part_rows(
         out[t + 1] += s1
         t += 2
     if t < q + n:
-        s0 = _dot1(a, rows[t], window, first, last)
+        s0 = history_part(a[rows[t]], window, first, last)
         out[t] += scale[rows[t]] * s0 if scaled else s0
 
 
