@@ -63,6 +63,10 @@ try:  # numba compiles the step loops; without it the same code runs as Python.
             cache=True, nogil=True, error_model="numpy", fastmath={"reassoc", "contract"}
         )(func)
 
+    def _jit_inline(func):  # noqa: ANN001, ANN202
+        # Inlined into its caller (no loop of its own to vectorise): saves a call's set-up.
+        return _njit(cache=True, nogil=True, error_model="numpy", inline="always")(func)
+
 
     HAVE_NUMBA = True
 except ImportError:  # pragma: no cover - exercised only without numba
@@ -70,7 +74,7 @@ except ImportError:  # pragma: no cover - exercised only without numba
     def _jit(func):  # noqa: ANN001, ANN202
         return func
 
-    _jit_sum = _jit
+    _jit_sum = _jit_inline = _jit
     HAVE_NUMBA = False
 
 Real = npt.NDArray[np.float64]
@@ -181,7 +185,7 @@ def _dot2(
     return t0, t1
 
 
-@_jit
+@_jit_inline
 def _part_rows(
     a: npt.NDArray, rows: npt.NDArray[np.int64], q: int, n: int, first: int, last: int,
     window: Real, out: Real, scale: Real, scaled: bool,

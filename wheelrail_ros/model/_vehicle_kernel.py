@@ -45,7 +45,7 @@ from ._layout import (
     _P_COUPLING,
     _P_MASS,
 )
-from .coupled_contact import _solve_coupled
+from .coupled_contact import _solve_coupled, _solve_law
 
 Real = npt.NDArray[np.float64]
 
@@ -204,7 +204,14 @@ def _advance_vehicle(
                 comp[i, j] = amat[i, j]
             comp[i, i] = amat[i, i] + cw[i]
             p[i] = fstate[i, _F_P]  # the prediction the coupled solve starts from
-        _solve_coupled(f, comp, params, p, iters, solve_work, fstate[:, _F_S : _F_S + 2], dt)
+        if n_unknowns == 1:  # a single wheel: the scalar solve, without the coupled one's set-up
+            p[0], iters[0] = _solve_law(
+                f[0], comp[0, 0], params[0], fstate[0, _F_S], fstate[0, _F_S + 1], dt
+            )
+        else:
+            _solve_coupled(
+                f, comp, params, p, iters, solve_work, fstate[:, _F_S : _F_S + 2], dt
+            )
         # (4): the new state and the ring buffers.
         ring = (ring - 1) % n_lags
         for i in range(n_unknowns):
