@@ -63,57 +63,26 @@ def wait(node, condition, timeout):
     return condition()
 
 
-def lockstep(client, matrix, steps_per_request, n_requests, executor):
-    proc = start_node({"green_matrix_file": matrix, "stepping_mode": "lockstep",
-                       "executor": executor})
-    forces = []
-    sub = client.create_subscription(WrenchStamped, "contact_force", forces.append, QOS)
-    pub = client.create_publisher(PointStamped, "wheel_position", QOS)
-    try:
-        assert wait(client, lambda: client.count_subscribers("wheel_position") > 0
-                    and client.count_publishers("contact_force") > 0, 60)
-        wait(client, lambda: False, 1.0)
-        dt = 25e-6
-        times = []
-        for k in range(1, n_requests + 1):
-            msg = PointStamped()
-            t = k * steps_per_request * dt
-            msg.header.stamp = Time(seconds=t).to_msg()
-            msg.point.x = 24.0 * t
-            t0 = time.perf_counter()
-            pub.publish(msg)
-            assert wait(client, lambda k=k: len(forces) >= k, 10)
-            times.append(time.perf_counter() - t0)
-        return times
-    finally:
-        client.destroy_subscription(sub)
-        client.destroy_publisher(pub)
-        proc.terminate()
-        proc.wait(20)
+def round_trips(client, matrix, executor, topics, message, n):  # noqa: ANN001, ANN201
+    """Times of n lockstep round trips: publish ``message(k)``, wait for the k-th answer.
 
-
-def lockstep_batch(client, matrix, steps_per_row, rows_per_batch, n_batches, executor):
-    """Round trips of lockstep_batch: rows_per_batch rows of steps_per_row steps each."""
-    from std_msgs.msg import Float64MultiArray
-
+    ``topics``: (request type, request topic, answer type, answer topic).
+    """
+    req_type, req_topic, ans_type, ans_topic = topics
     proc = start_node({"green_matrix_file": matrix, "stepping_mode": "lockstep",
                        "executor": executor})
     answers = []
-    sub = client.create_subscription(Float64MultiArray, "contact_force_batch", answers.append,
-                                     QOS)
-    pub = client.create_publisher(Float64MultiArray, "lockstep_batch", QOS)
+    sub = client.create_subscription(ans_type, ans_topic, answers.append, QOS)
+    pub = client.create_publisher(req_type, req_topic, QOS)
     try:
-        assert wait(client, lambda: client.count_subscribers("lockstep_batch") > 0
-                    and client.count_publishers("contact_force_batch") > 0, 60)
+        assert wait(client, lambda: client.count_subscribers(req_topic) > 0
+                    and client.count_publishers(ans_topic) > 0, 60)
         wait(client, lambda: False, 1.0)
-        dt, times, row = 25e-6, [], 0
-        for k in range(1, n_batches + 1):
-            data = []
-            for _ in range(rows_per_batch):
-                row += 1
-                data += [row * steps_per_row * dt, 100e3]
+        times = []
+        for k in range(1, n + 1):
+            msg = message(k)
             t0 = time.perf_counter()
-            pub.publish(Float64MultiArray(data=data))
+            pub.publish(msg)
             assert wait(client, lambda k=k: len(answers) >= k, 10)
             times.append(time.perf_counter() - t0)
         return times
@@ -122,6 +91,37 @@ def lockstep_batch(client, matrix, steps_per_row, rows_per_batch, n_batches, exe
         client.destroy_publisher(pub)
         proc.terminate()
         proc.wait(20)
+
+
+def lockstep(client, matrix, steps_per_request, n_requests, executor):
+    dt = 25e-6
+
+    def build(k):  # noqa: ANN001, ANN202
+        msg = PointStamped()
+        t = k * steps_per_request * dt
+        msg.header.stamp = Time(seconds=t).to_msg()
+        msg.point.x = 24.0 * t
+        return msg
+
+    topics = (PointStamped, "wheel_position", WrenchStamped, "contact_force")
+    return round_trips(client, matrix, executor, topics, build, n_requests)
+
+
+def lockstep_batch(client, matrix, steps_per_row, rows_per_batch, n_batches, executor):
+    """Round trips of lockstep_batch: rows_per_batch rows of steps_per_row steps each."""
+    from std_msgs.msg import Float64MultiArray
+
+    dt = 25e-6
+
+    def build(k):  # noqa: ANN001, ANN202
+        data = []
+        for q in range(rows_per_batch):
+            row = (k - 1) * rows_per_batch + q + 1
+            data += [row * steps_per_row * dt, 100e3]
+        return Float64MultiArray(data=data)
+
+    topics = (Float64MultiArray, "lockstep_batch", Float64MultiArray, "contact_force_batch")
+    return round_trips(client, matrix, executor, topics, build, n_batches)
 
 
 def timer_mode(client, matrix, seconds):

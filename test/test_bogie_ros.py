@@ -4,7 +4,6 @@ Both installed executables, found through the ament index, as separate processes
 run's ROS_DOMAIN_ID (localhost discovery); wheel coupling, Gauss-Seidel, in lockstep.
 """
 
-import os
 import subprocess
 
 import numpy as np
@@ -12,20 +11,16 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-from wheelrail_ros.model import parameters  # noqa: E402
+from _ros_helpers import CHEAP, MODEL, NEEDS_AMENT  # noqa: E402
+
 from wheelrail_ros.model.bogie import load_bogie  # noqa: E402
 from wheelrail_ros.model.bogie_coupling import cosimulate_bogie, monolithic_bogie  # noqa: E402
 from wheelrail_ros.model.excitation import Indentation, Profile  # noqa: E402
-from wheelrail_ros.model.green_matrix import GreenMatrixSettings, compute_green_matrix  # noqa: E402
+from wheelrail_ros.model.green_matrix import compute_green_matrix  # noqa: E402
 from wheelrail_ros.model.vehicle_green import compute_vehicle_green  # noqa: E402
 
-pytestmark = pytest.mark.skipif(
-    not os.environ.get("AMENT_PREFIX_PATH"),
-    reason="AMENT_PREFIX_PATH is unset (run through ./scripts/test.sh)",
-)
+pytestmark = NEEDS_AMENT
 
-CHEAP = GreenMatrixSettings(speed=24.0, dt=1e-4, memory=0.05, fmax_hz=2000.0, df_hz=4.0, nodes=10)
-MODEL = parameters.preset("uic60")
 FLAT = Indentation(depth=0.35e-3, length=0.06, centre=0.5)  # under the leading wheel
 DURATION = 0.04
 

@@ -13,23 +13,18 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-from wheelrail_ros.model import parameters  # noqa: E402
+from _ros_helpers import CHEAP, MODEL, NEEDS_AMENT  # noqa: E402
+
 from wheelrail_ros.model.excitation import Indentation, Profile  # noqa: E402
 from wheelrail_ros.model.green_matrix import (  # noqa: E402
-    GreenMatrixSettings,
     compute_green_matrix,
     load_green_matrix,
 )
 from wheelrail_ros.model.stepper import Stepper  # noqa: E402
 from wheelrail_ros.model.vehicle import hold_propagator, load_vehicle, static_state  # noqa: E402
 
-pytestmark = pytest.mark.skipif(
-    not os.environ.get("AMENT_PREFIX_PATH"),
-    reason="AMENT_PREFIX_PATH is unset (run through ./scripts/test.sh)",
-)
+pytestmark = NEEDS_AMENT
 
-CHEAP = GreenMatrixSettings(speed=24.0, dt=1e-4, memory=0.05, fmax_hz=2000.0, df_hz=4.0, nodes=10)
-MODEL = parameters.preset("uic60")
 FLAT = Indentation(depth=0.35e-3, length=0.06, centre=0.3 + 0.6)
 DURATION = 0.04
 

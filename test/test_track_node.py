@@ -17,27 +17,21 @@ import numpy as np
 import pytest
 
 rclpy = pytest.importorskip("rclpy")
+from _ros_helpers import CHEAP, MODEL, NEEDS_AMENT  # noqa: E402
 from geometry_msgs.msg import PointStamped, WrenchStamped  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 
-from wheelrail_ros.model import parameters  # noqa: E402
 from wheelrail_ros.model.excitation import Indentation, Profile  # noqa: E402
 from wheelrail_ros.model.green_matrix import (  # noqa: E402
-    GreenMatrixSettings,
     compute_green_matrix,
     load_green_matrix,
 )
 from wheelrail_ros.model.stepper import Stepper  # noqa: E402
 from wheelrail_ros.ros.track_node import PARAMETERS  # noqa: E402
 
-pytestmark = pytest.mark.skipif(
-    not os.environ.get("AMENT_PREFIX_PATH"),
-    reason="AMENT_PREFIX_PATH is unset (run through ./scripts/test.sh)",
-)
+pytestmark = NEEDS_AMENT
 
-CHEAP = GreenMatrixSettings(speed=24.0, dt=1e-4, memory=0.05, fmax_hz=2000.0, df_hz=4.0, nodes=10)
-MODEL = parameters.preset("uic60")
 
 
 @pytest.fixture(scope="module")

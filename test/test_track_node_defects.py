@@ -4,26 +4,21 @@ Real processes: the executable through the ament index, this run's ROS_DOMAIN_ID
 localhost discovery (the fixtures: test/conftest.py).
 """
 
-import os
 
 import numpy as np
 import pytest
 
 rclpy = pytest.importorskip("rclpy")
+from _ros_helpers import CHEAP, MODEL, NEEDS_AMENT  # noqa: E402
 from geometry_msgs.msg import PointStamped, WrenchStamped  # noqa: E402
 
-from wheelrail_ros.model import defect_rows, defects, parameters, vehicle_green  # noqa: E402
-from wheelrail_ros.model.green_matrix import GreenMatrixSettings, compute_green_matrix  # noqa: E402
+from wheelrail_ros.model import defect_rows, defects, vehicle_green  # noqa: E402
+from wheelrail_ros.model.green_matrix import compute_green_matrix  # noqa: E402
 from wheelrail_ros.model.stepper import Stepper  # noqa: E402
 from wheelrail_ros.model.vehicle_stepper import VehicleStepper  # noqa: E402
 
-pytestmark = pytest.mark.skipif(
-    not os.environ.get("AMENT_PREFIX_PATH"),
-    reason="AMENT_PREFIX_PATH is unset (run through ./scripts/test.sh)",
-)
+pytestmark = NEEDS_AMENT
 
-CHEAP = GreenMatrixSettings(speed=24.0, dt=1e-4, memory=0.05, fmax_hz=2000.0, df_hz=4.0, nodes=10)
-MODEL = parameters.preset("uic60")
 SPEC = "0.6:voided"
 
 

@@ -11,19 +11,14 @@ import numpy as np
 import pytest
 
 rclpy = pytest.importorskip("rclpy")
+from _ros_helpers import CHEAP, MODEL, NEEDS_AMENT  # noqa: E402
 from geometry_msgs.msg import PointStamped, TwistStamped, WrenchStamped  # noqa: E402
 
-from wheelrail_ros.model import parameters  # noqa: E402
-from wheelrail_ros.model.green_matrix import GreenMatrixSettings, compute_green_matrix  # noqa: E402
+from wheelrail_ros.model.green_matrix import compute_green_matrix  # noqa: E402
 from wheelrail_ros.model.vehicle_stepper import VehicleStepper  # noqa: E402
 
-pytestmark = pytest.mark.skipif(
-    not os.environ.get("AMENT_PREFIX_PATH"),
-    reason="AMENT_PREFIX_PATH is unset (run through ./scripts/test.sh)",
-)
+pytestmark = NEEDS_AMENT
 
-CHEAP = GreenMatrixSettings(speed=24.0, dt=1e-4, memory=0.05, fmax_hz=2000.0, df_hz=4.0, nodes=10)
-MODEL = parameters.preset("uic60")
 RANGE = (20.0, 26.0)
 
 

@@ -5,26 +5,20 @@ ROS_DOMAIN_ID with discovery limited to localhost (./scripts/test.sh sets both; 
 fixtures: test/conftest.py).
 """
 
-import os
 
 import numpy as np
 import pytest
 
 rclpy = pytest.importorskip("rclpy")
+from _ros_helpers import CHEAP, MODEL, NEEDS_AMENT  # noqa: E402
 from geometry_msgs.msg import PointStamped, WrenchStamped  # noqa: E402
 
-from wheelrail_ros.model import parameters  # noqa: E402
-from wheelrail_ros.model.green_matrix import GreenMatrixSettings, compute_green_matrix  # noqa: E402
+from wheelrail_ros.model.green_matrix import compute_green_matrix  # noqa: E402
 from wheelrail_ros.model.vehicle_green import compute_vehicle_green  # noqa: E402
 from wheelrail_ros.model.vehicle_stepper import VehicleStepper  # noqa: E402
 
-pytestmark = pytest.mark.skipif(
-    not os.environ.get("AMENT_PREFIX_PATH"),
-    reason="AMENT_PREFIX_PATH is unset (run through ./scripts/test.sh)",
-)
+pytestmark = NEEDS_AMENT
 
-CHEAP = GreenMatrixSettings(speed=24.0, dt=1e-4, memory=0.05, fmax_hz=2000.0, df_hz=4.0, nodes=10)
-MODEL = parameters.preset("uic60")
 OFFSETS = (0.0, 2.5)  # 2.5 m is not a whole number of V dt = 2.4 mm: the exact shifted rows
 
 
