@@ -262,7 +262,7 @@ def test_model_description(fmu_path, green):
     assert {"binaries/linux64/WheelRailTrack.so", "resources/green.bin",
             "sources/model.c", "sources/fmi2Functions.c", "sources/cosimulation.c",
             "sources/config.h"} <= names  # fmt: skip
-    assert raw[:4] == b"WRGM" and int.from_bytes(raw[4:8], "little") == 4
+    assert raw[:4] == b"WRGM" and int.from_bytes(raw[4:8], "little") == 5
     assert int.from_bytes(raw[104:108], "little") == zlib.crc32(raw[108:], zlib.crc32(raw[:104]))
     _, rows = read_resource(raw)  # the weights of the (default) Python stepper, exactly
     stepper = Stepper(green, Wheel(MASS, P0), Contact(CH, None), sleeper=True)
@@ -270,6 +270,9 @@ def test_model_description(fmu_path, green):
         for name in ("head", "body", "scale", "tail", "last", "split"):
             got = getattr(stack, name)
             np.testing.assert_array_equal(got, np.broadcast_to(getattr(want, name), got.shape))
+        np.testing.assert_array_equal(stack.kernel, getattr(want, "kernel", np.zeros(0)))
+        assert (stack.decimation, stack.first) == (getattr(want, "decimation", 1),
+                                                   getattr(want, "first", 0))  # fmt: skip
     if stepper.rail_rows.split[0] >= green.n_lags:  # exact: the convolution weights
         np.testing.assert_array_equal(rows.stacks[0].head, convolution_weights(green.rail, DT))
     assert rows.n_rows == 250 and rows.n_lags == 501 and rows.kind == 0

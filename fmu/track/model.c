@@ -35,7 +35,7 @@
 #include "model.h"
 
 #define WR_MAGIC "WRGM"
-#define WR_VERSION 4u         /* the weight rows and the row provider's tables */
+#define WR_VERSION 5u         /* the weight rows and the row provider's tables */
 #ifndef WR_VARYING_SPEED
 #define WR_VARYING_SPEED 0
 #endif
@@ -156,10 +156,13 @@ typedef struct {
 /* A stack of weight rows as model/_history.py's WeightRows: lag m of row r weighs
  * head[r][m] for m < split[r]; scale[r] body[r][m] (int16) or tail[r][m] (float32) for
  * split[r] <= m < n_lags - last_w; last[r][m - (n_lags - last_w)] after. Convolution
- * weights of eq. (40), m/N. */
+ * weights of eq. (40), m/N. "decimated" (dec = D > 1): the lags from split on are
+ * sum_k c_k h[m - k D] plus the corrections in head and last, c_k = tail[r][k - first]
+ * (k = first .. first + tail_w - 1) against Q_j = sum_i h[i] P_{j-i}, h = kernel. */
 typedef struct {
-    size_t n_rows, head_w, body_w, tail_w, last_w;
-    const double *head, *scale, *last;
+    size_t n_rows, head_w, body_w, tail_w, last_w, kernel_w;
+    int64_t dec, first;
+    const double *head, *scale, *last, *kernel;
     const int16_t *body;
     const float *tail;
     const int64_t *split;
@@ -206,6 +209,12 @@ struct Model {
     double *buf;                      /* NW x 2 n_lags force histories, N */
     double *xs;                       /* n_lags past leading contact points (a ring), m */
     double *ext;                      /* scratch: n_lags + 2 positions (the preload) */
+    /* "decimated": per wheel and phase n mod D, a ring of the filtered forces Q (q_len
+     * slots, stored twice), newest at qhead[phase]; derived from buf (rebuilt at reset
+     * and restore), so not part of the state bytes */
+    double *qbuf;
+    int64_t *qhead;
+    int64_t q_len;
     Terms wt_terms;                   /* scratch: the terms of a step */
     /* the optional profile, x (m) increasing, z_r (m) */
     char *profile_file;
@@ -478,11 +487,13 @@ WR_DOT(dot_i16, int16_t)
 
 static int64_t max64(int64_t a, int64_t b) { return a > b ? a : b; }
 static int64_t min64(int64_t a, int64_t b) { return a < b ? a : b; }
+static int64_t wrap(int64_t a, int64_t n) { return ((a % n) + n) % n; }
 
 /* history_range(): sum_{lo <= m < hi, m >= 1} W[row, m] window[m - 1], window[m - 1] =
- * P_{n-m}, for any representation (exact, mixed: float32 tail, shaped16: int16 body). */
+ * P_{n-m}, for any representation (exact, mixed: float32 tail, shaped16: int16 body,
+ * decimated: qwin[k - 1] = Q_{n-kD}, over every lag only: lo <= 1, hi = n_lags). */
 static double history_range(const Rows *w, int64_t n_lags, int64_t row, int64_t lo, int64_t hi,
-                            const double *window) {
+                            const double *window, const double *qwin) {
     lo = max64(lo, 1);
     hi = min64(hi, n_lags);
     int64_t split = w->split[row], end = n_lags - (int64_t)w->last_w;
@@ -491,7 +502,9 @@ static double history_range(const Rows *w, int64_t n_lags, int64_t row, int64_t 
         total += dot_f64(w->head + row * (int64_t)w->head_w + lo, window + lo - 1,
                          (size_t)(min64(hi, split) - lo));
     int64_t a = max64(lo, split), b = min64(hi, end);
-    if (b > a) {
+    if (w->dec > 1) {
+        total += dot_f32(w->tail + row * (int64_t)w->tail_w, qwin + w->first - 1, w->tail_w);
+    } else if (b > a) {
         if (w->body_w)
             total += w->scale[row] * dot_i16(w->body + row * (int64_t)w->body_w + a,
                                              window + a - 1, (size_t)(b - a));
@@ -504,7 +517,15 @@ static double history_range(const Rows *w, int64_t n_lags, int64_t row, int64_t 
     return total;
 }
 
-/* The represented weight of lag k of a row (WeightRows.row). */
+/* sum_k c_k sum_i h[i]: the decimated lags' weights of a row, summed (WeightRows.row_sums). */
+static double decimated_sum(const Rows *w, int64_t row) {
+    double h = 0.0, c = 0.0;
+    for (size_t i = 0; i < w->kernel_w; i++) h += w->kernel[i];
+    for (size_t k = 0; k < w->tail_w; k++) c += (double)w->tail[row * (int64_t)w->tail_w + k];
+    return c * h;
+}
+
+/* The represented weight of lag k of a row (WeightRows.row; not decimated rows). */
 static double weight_at(const Rows *w, int64_t n_lags, int64_t row, int64_t k) {
     int64_t split = w->split[row], end = n_lags - (int64_t)w->last_w;
     if (k < split) return w->head[row * (int64_t)w->head_w + k];
@@ -513,14 +534,68 @@ static double weight_at(const Rows *w, int64_t n_lags, int64_t row, int64_t k) {
     return (double)w->tail[row * (int64_t)w->tail_w + k];
 }
 
-/* sum_{lo <= m < hi} W[row, m] (the preloaded start's row sums). */
+/* sum_{lo <= m < hi} W[row, m] (the preloaded start's row sums; decimated: every lag). */
 static double weight_sum(const Rows *w, int64_t n_lags, int64_t row, int64_t lo, int64_t hi) {
     double total = 0.0;
+    if (w->dec > 1) {
+        for (size_t k = 0; k < w->head_w; k++) total += w->head[row * (int64_t)w->head_w + k];
+        for (size_t k = 0; k < w->last_w; k++) total += w->last[row * (int64_t)w->last_w + k];
+        return total + decimated_sum(w, row);
+    }
     for (int64_t k = lo; k < hi; k++) total += weight_at(w, n_lags, row, k);
     return total;
 }
 
-static int64_t wrap(int64_t a, int64_t n) { return ((a % n) + n) % n; }
+/* ---------------------------------------- the filtered forces of "decimated" rows */
+
+/* Q_j = sum_i h[i] P_{j-i} from x[i] = P_{j-i}: one sum for the push and the rebuild. */
+static double q_of(const Rows *w, const double *x) { return dot_f64(w->kernel, x, w->kernel_w); }
+
+/* The Q ring of wheel i and phase p: q_len slots, stored twice. */
+static double *q_ring(const Model *m, int i, int64_t p) {
+    return m->qbuf + ((int64_t)i * m->rail->dec + p) * 2 * m->q_len;
+}
+
+/* After step n (its forces in buf): push each wheel's Q_n into the ring of phase n mod D. */
+static void q_push(Model *m, int64_t n) {
+    const Rows *w = m->rail;
+    int64_t p = n % w->dec;
+    int64_t at = m->qhead[p] = m->qhead[p] > 0 ? m->qhead[p] - 1 : m->q_len - 1;
+    for (int i = 0; i < NW; i++) {
+        double q = q_of(w, m->buf + 2 * (int64_t)m->n_lags * i + m->s.head);
+        double *ring = q_ring(m, i, p);
+        ring[at] = ring[at + m->q_len] = q;
+    }
+}
+
+/* The rings as q_push would have left them after step n = step, from the force histories
+ * (buf_i[head + k] = P_{n-k}, k < n_lags): at reset and when a state is restored. Slot k of
+ * phase p holds Q_{n_p - kD}, n_p the last step <= n of that phase; a slot whose Q reaches
+ * past the history is never read (0). */
+static void q_rebuild(Model *m) {
+    const Rows *w = m->rail;
+    if (w->dec <= 1) return;
+    const int64_t n = m->s.step, d = w->dec, lags = m->n_lags, width = (int64_t)w->kernel_w;
+    for (int64_t p = 0; p < d; p++) {
+        m->qhead[p] = 0;
+        int64_t np = n - wrap(n - p, d);
+        for (int i = 0; i < NW; i++) {
+            const double *hist = m->buf + 2 * lags * i + m->s.head;
+            double *ring = q_ring(m, i, p);
+            for (int64_t k = 0; k < m->q_len; k++) {
+                int64_t lag = n - (np - k * d);
+                ring[k] = ring[k + m->q_len] = lag + width <= lags ? q_of(w, hist + lag) : 0.0;
+            }
+        }
+    }
+}
+
+/* The Q window of wheel i for step n before its push: qwin[k - 1] = Q_{n-kD}. */
+static const double *q_window(const Model *m, int i, int64_t n) {
+    if (m->rail->dec <= 1) return NULL;
+    int64_t p = n % m->rail->dec;
+    return q_ring(m, i, p) + m->qhead[p];
+}
 
 /* ---------------------------------------- the rows of a step (green_rows, speed_rows) */
 
@@ -621,12 +696,14 @@ static void advance(Model *m, const double *zr, const double *p0, const double *
         double total = 0.0;
         for (int j = 0; j < NW; j++) {
             const double *window = m->buf + 2 * n_lags * j + head; /* [m - 1] = P_j,n-m */
+            const double *qwin = q_window(m, j, n);
             double a0 = 0.0;
             for (uint32_t l = 0; l < pv->n_slots; l++) {
                 int64_t r = t->row[i][j][l];
                 if (r < 0) continue;
                 double c = t->coef[i][j][l];
-                double part = history_range(m->rail, n_lags, r, pv->lo[l], pv->hi[l], window);
+                double part = history_range(m->rail, n_lags, r, pv->lo[l], pv->hi[l], window,
+                                            qwin);
                 total += c == 1.0 ? part : c * part;
                 if (pv->lo[l] == 0) {
                     double w0 = m->rail->head[r * (int64_t)m->rail->head_w];
@@ -680,6 +757,7 @@ static void advance(Model *m, const double *zr, const double *p0, const double *
     }
     s->head = head;
     s->step = n;
+    if (m->rail->dec > 1) q_push(m, n);
     s->xhead = (s->xhead + 1) % n_lags;
     m->xs[s->xhead] = x_lead;
 }
@@ -752,6 +830,7 @@ static void reset_state(Model *m, const double *roughness) {
         }
     }
     for (int i = 0; i < NW; i++) s->contact_loss[i] = s->p[i] == 0.0;
+    q_rebuild(m);
 }
 
 /* Sleeper displacement at the current step (one wheel, one speed), computed on demand (it
@@ -767,7 +846,13 @@ static double sleeper_displacement(const Model *m) {
         return s->p0[0] * weight_sum(w, n_lags, s->row0, 0, n_lags);
     }
     int64_t row = (s->row0 + s->step) % (int64_t)m->n_rows;
-    double bs = history_range(w, n_lags, row, 0, n_lags, m->buf + s->head + 1);
+    /* decimated: after the push, slot k of this step's phase is Q_{n-kD} */
+    const double *qwin = NULL;
+    if (w->dec > 1) {
+        int64_t p = s->step % w->dec;
+        qwin = q_ring(m, 0, p) + m->qhead[p] + 1;
+    }
+    double bs = history_range(w, n_lags, row, 0, n_lags, m->buf + s->head + 1, qwin);
     return w->head[row * (int64_t)w->head_w] * s->p[0] + bs;
 }
 
@@ -840,6 +925,7 @@ struct Weights {
     size_t n_bytes;
     Rows rail, sleeper;
     int has_sleeper;
+    int64_t q_len; /* decimated: slots of a Q ring, max(first + K - 1) + 1 */
     Provider rows;
     double offset[NW];
 };
@@ -900,17 +986,33 @@ static int all_finite(const double *a, size_t n) {
     return finite;
 }
 
-/* One stack of weight rows: its dimensions, then head, body, scale, tail, last, split. */
+#define WR_MAX_DECIMATION 1024
+
+/* Whether the decimated dimensions are consistent: every Q_{n-kD} the sum takes reads
+ * lags 1 .. n_lags - 1 of the force history (model/_weights.py's constraints). */
+static int decimated_dims_ok(const Rows *w, uint32_t n_lags) {
+    int64_t d = w->dec, k = (int64_t)w->tail_w, l = (int64_t)w->kernel_w;
+    return d >= 2 && d <= WR_MAX_DECIMATION && !w->body_w && k >= 1 && l >= 1 &&
+           w->first >= 1 && w->head_w + w->last_w <= n_lags &&
+           (w->first + k - 1) * d + l - 1 <= (int64_t)n_lags - 1;
+}
+
+/* One stack of weight rows: its dimensions, then head, body, scale, tail, last, split,
+ * kernel. */
 static const char *take_rows(Cursor *c, Rows *w, uint32_t n_lags) {
-    const uint32_t *dims = take(c, 24);
+    const uint32_t *dims = take(c, 32);
     if (!dims) return "truncated";
-    uint32_t d[5];
-    for (int k = 0; k < 5; k++) d[k] = read_u32((const unsigned char *)dims + 4 * k);
+    uint32_t d[8];
+    for (int k = 0; k < 8; k++) d[k] = read_u32((const unsigned char *)dims + 4 * k);
     w->n_rows = d[0], w->head_w = d[1], w->body_w = d[2], w->tail_w = d[3], w->last_w = d[4];
+    w->kernel_w = d[5], w->dec = d[6], w->first = d[7];
     size_t r = w->n_rows;
+    int decimated = w->dec > 1;
     if (r < 1 || w->head_w < 1 || w->head_w > n_lags || (w->body_w && w->body_w != n_lags) ||
-        (w->tail_w && w->tail_w != n_lags) || (w->body_w && w->tail_w) ||
-        (w->last_w != 0 && w->last_w != 2) || w->last_w + 1 > n_lags)
+        (decimated ? !decimated_dims_ok(w, n_lags)
+                   : (w->dec != 1 || w->kernel_w || w->first ||
+                      (w->tail_w && w->tail_w != n_lags) || (w->body_w && w->tail_w) ||
+                      (w->last_w != 0 && w->last_w != 2) || w->last_w + 1 > n_lags)))
         return "invalid weight-row dimensions";
     w->head = take(c, r * w->head_w * 8);
     w->body = take(c, r * w->body_w * 2);
@@ -918,14 +1020,15 @@ static const char *take_rows(Cursor *c, Rows *w, uint32_t n_lags) {
     w->tail = take(c, r * w->tail_w * 4);
     w->last = take(c, r * w->last_w * 8);
     w->split = take(c, r * 8);
+    w->kernel = take(c, w->kernel_w * 8);
     if (!c->ok) return "truncated";
     int finite = all_finite(w->head, r * w->head_w) && all_finite(w->scale, r) &&
-                 all_finite(w->last, r * w->last_w);
+                 all_finite(w->last, r * w->last_w) && all_finite(w->kernel, w->kernel_w);
     for (size_t k = 0; k < r * w->tail_w; k++) finite &= isfinite(w->tail[k]) != 0;
     if (!finite) return "non-finite weight";
     for (size_t k = 0; k < r; k++) {
         int64_t split = w->split[k];
-        if (split < 1 || split > (int64_t)w->head_w ||
+        if (split < 1 || split > (int64_t)w->head_w || (decimated && split != (int64_t)w->head_w) ||
             (split < (int64_t)(n_lags - w->last_w) && !w->body_w && !w->tail_w))
             return "invalid split of a weight row";
     }
@@ -1044,6 +1147,18 @@ static Weights *load_weights(const char *path, const LogSink *sink) {
         why = "size does not match its tables";
         goto bad;
     }
+    if (wt->rail.dec > 1 || (wt->has_sleeper && wt->sleeper.dec > 1)) {
+        /* one set of Q rings: the same kernel for both stacks, every lag in one term slot */
+        const Rows *a = &wt->rail, *b = &wt->sleeper;
+        if (pv->kind != 0 || lo[0] > 1 || hi[0] != (int64_t)wt->n_lags ||
+            (wt->has_sleeper && (a->dec != b->dec || a->kernel_w != b->kernel_w ||
+                                 memcmp(a->kernel, b->kernel, a->kernel_w * 8) != 0))) {
+            why = "decimated rows need one kernel and the rows of one speed";
+            goto bad;
+        }
+        wt->q_len = a->first + (int64_t)a->tail_w;
+        if (wt->has_sleeper) wt->q_len = max64(wt->q_len, b->first + (int64_t)b->tail_w);
+    }
     size_t n_mat = wt->rail.n_rows / wt->n_rows;
     if (n_mat * wt->n_rows != wt->rail.n_rows || (wt->has_sleeper && wt->sleeper.n_rows != wt->n_rows)) {
         why = "the weight rows are not whole matrices";
@@ -1159,8 +1274,13 @@ static int load_green(Model *m, const char *resource_dir) {
     m->buf = calloc(NW * 2 * (size_t)m->n_lags, sizeof(double));
     m->xs = calloc((size_t)m->n_lags, sizeof(double));
     m->ext = calloc((size_t)m->n_lags + 2, sizeof(double));
-    if (!m->buf || !m->xs || !m->ext) LOG_ERROR(m->sink, "out of memory for the force history");
-    return m->buf && m->xs && m->ext;
+    int64_t d = m->rail->dec > 1 ? m->rail->dec : 0;
+    m->q_len = wt->q_len;
+    m->qbuf = calloc(d ? NW * (size_t)d * 2 * (size_t)m->q_len : 1, sizeof(double));
+    m->qhead = calloc(d ? (size_t)d : 1, sizeof(int64_t));
+    int ok = m->buf && m->xs && m->ext && m->qbuf && m->qhead;
+    if (!ok) LOG_ERROR(m->sink, "out of memory for the force history");
+    return ok;
 }
 
 /* ============================================================== the profile */
@@ -1346,6 +1466,8 @@ void model_free(Model *m) {
     free(m->buf);
     free(m->xs);
     free(m->ext);
+    free(m->qbuf);
+    free(m->qhead);
     free(m->profile_file);
     free(m->resource_dir);
     free_profile(m);
@@ -1884,6 +2006,7 @@ Status model_state_restore(Model *m, const unsigned char *bytes, size_t size) {
     m->s = s;
     memcpy(m->buf, bytes + sizeof(WRState), history_bytes(m));
     memcpy(m->xs, bytes + sizeof(WRState) + history_bytes(m), positions_bytes(m));
+    q_rebuild(m); /* the filtered forces of decimated rows follow from the histories */
     m->stale = s.mode == MODE_INSTANTIATED || s.mode == MODE_INITIALIZATION;
     m->diverged = 0;
     return STATUS_OK;

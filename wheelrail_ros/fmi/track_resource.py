@@ -1,11 +1,12 @@
 """The WheelRailTrack FMU's resource file and its per-wheel model description.
 
 ``resources/green.bin`` (little-endian; the full layout is in ``docs/fmu.md``):
-version 2 holds one wheel's rail and sleeper matrices; version 3 holds N wheels:
-the distinct rail matrices of a :class:`~wheelrail_ros.model.vehicle_green.VehicleGreen`
-and its pair tables (which matrix and which row shift every receiver/source pair
-reads). Both start with the same 112-byte header and carry a CRC-32 of everything
-but the CRC field.
+format version 5: the weight rows of the stepper (a rail stack, and for one wheel at
+one speed a sleeper stack) in their representation, with the row provider's tables
+(N wheels: the distinct rail matrices of a
+:class:`~wheelrail_ros.model.vehicle_green.VehicleGreen` and its pair tables, which
+matrix and which row shift every receiver/source pair reads). A 112-byte header, a
+CRC-32 of everything but the CRC field.
 
 An FMU for N > 1 wheels has one set of inputs, outputs and wheel parameters per
 wheel, named ``wheel_<i>.<name>`` (``wheel_0.static_load``, ...) with the value
@@ -34,7 +35,7 @@ from ..model.stepper import Stepper
 from ..model.vehicle_green import VehicleGreen
 
 MODEL_IDENTIFIER = "WheelRailTrack"
-RESOURCE_VERSION = 4
+RESOURCE_VERSION = 5
 HASH_LEN = 64
 MAX_WHEELS = 9  # value references of wheel i are below 100 (i + 1); FMI 3's time is 1000
 WHEEL_STRIDE = 100
@@ -63,6 +64,9 @@ class Stack:
     Lag m of row r weighs ``head[r, m]`` below ``split[r]``, ``scale[r] * body[r, m]``
     (int16) or ``tail[r, m]`` (float32) up to ``n_lags - last.shape[1]``, and
     ``last[r, m - (n_lags - last.shape[1])]`` after: convolution weights, m/N.
+    ``decimation`` D > 1 (``"decimated"``): ``tail[r, k - first]`` are the float32
+    coefficients c_k of the lags from ``split`` on, on a grid D steps apart, summed
+    against the force filtered by ``kernel`` (``model/_weights.py``, ``docs/fmu.md``).
     """
 
     head: np.ndarray
@@ -71,6 +75,9 @@ class Stack:
     tail: np.ndarray
     last: np.ndarray
     split: np.ndarray
+    kernel: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
+    decimation: int = 1
+    first: int = 0
 
     @classmethod
     def from_split(cls, w64: np.ndarray, w32: np.ndarray, split: np.ndarray, n_lags: int) -> Stack:
@@ -88,8 +95,11 @@ class Stack:
     @classmethod
     def from_rows(cls, rows: object) -> Stack:
         """Make the stack of a ``WeightRows`` of ``model/_history.py`` (any representation)."""
-        return cls(*(getattr(rows, name) for name in ("head", "body", "scale", "tail", "last",
-                                                      "split")))  # fmt: skip
+        arrays = (getattr(rows, name) for name in ("head", "body", "scale", "tail", "last",
+                                                   "split"))  # fmt: skip
+        kernel = np.asarray(getattr(rows, "kernel", np.zeros(0)), dtype=float)
+        return cls(*arrays, kernel, int(getattr(rows, "decimation", 1)),  # type: ignore[call-arg]
+                   int(getattr(rows, "first", 0)))  # fmt: skip
 
     def to_bytes(self, n_lags: int) -> bytes:
         """Return the stack's dimensions, then its arrays, each padded to 8 bytes."""
@@ -98,13 +108,14 @@ class Stack:
             np.ascontiguousarray(self.head, "<f8"), np.ascontiguousarray(self.body, "<i2"),
             np.ascontiguousarray(np.broadcast_to(self.scale, (rows,)), "<f8"),
             np.ascontiguousarray(self.tail, "<f4"), np.ascontiguousarray(self.last, "<f8"),
-            np.ascontiguousarray(self.split, "<i8"),
+            np.ascontiguousarray(self.split, "<i8"), np.ascontiguousarray(self.kernel, "<f8"),
         ]  # fmt: skip
-        for a in arrays[:5]:
+        for a in arrays[:5] + arrays[6:]:
             if a.dtype.kind == "f" and not np.all(np.isfinite(a)):
                 raise ValueError("the Green matrix holds non-finite values")
-        dims = struct.pack("<6I", rows, arrays[0].shape[1], arrays[1].shape[1],
-                           arrays[3].shape[1], arrays[4].shape[1], 0)  # fmt: skip
+        dims = struct.pack("<8I", rows, arrays[0].shape[1], arrays[1].shape[1],
+                           arrays[3].shape[1], arrays[4].shape[1], arrays[6].size,
+                           self.decimation, self.first)  # fmt: skip
         return dims + b"".join(_padded(a.tobytes()) for a in arrays)
 
 
@@ -161,7 +172,7 @@ class TrackRows:
 
 
 def write_resource(path: str | Path, hash_: str, rows: TrackRows, body: bytes) -> None:
-    """Write ``resources/green.bin`` (format version 4): the header, its CRC-32, ``body``."""
+    """Write ``resources/green.bin`` (format version 5): the header, its CRC-32, ``body``."""
     if len(hash_) != HASH_LEN or not hash_.isascii():
         raise ValueError(f"the parameter hash must be {HASH_LEN} ASCII characters")
     header = np.zeros(1, dtype=_HEADER)
@@ -378,7 +389,7 @@ def _offset_variable(i: int, offset: float, fmi_version: int, n: int) -> ET.Elem
 
 
 def read_resource(data: bytes) -> tuple[dict, TrackRows]:
-    """Parse a ``resources/green.bin`` (version 4); return its header fields and rows.
+    """Parse a ``resources/green.bin`` (version 5); return its header fields and rows.
 
     The CRC-32 is checked (a ``ValueError`` if it does not match); for tests and tools.
     """
@@ -402,11 +413,12 @@ def read_resource(data: bytes) -> tuple[dict, TrackRows]:
     speeds = take("<f8", n_speeds)
     stacks = []
     for _ in range(n_stacks):
-        r, hw, bw, tw, lw, _ = struct.unpack_from("<6I", data, at)
-        at += 24
+        r, hw, bw, tw, lw, kw, dec, first = struct.unpack_from("<8I", data, at)
+        at += 32
         stacks.append(Stack(take("<f8", r * hw).reshape(r, hw), take("<i2", r * bw).reshape(r, bw),
                             take("<f8", r), take("<f4", r * tw).reshape(r, tw),
-                            take("<f8", r * lw).reshape(r, lw), take("<i8", r)))  # fmt: skip
+                            take("<f8", r * lw).reshape(r, lw), take("<i8", r), take("<f8", kw),
+                            dec, first))  # fmt: skip
     if at != len(data):
         raise ValueError("green.bin: size does not match its tables")
     fields = {name: header[name] for name in _HEADER.names}
