@@ -489,9 +489,14 @@ static int64_t max64(int64_t a, int64_t b) { return a > b ? a : b; }
 static int64_t min64(int64_t a, int64_t b) { return a < b ? a : b; }
 static int64_t wrap(int64_t a, int64_t n) { return ((a % n) + n) % n; }
 
+/* ceil(a / d) for d > 0 (C's division truncates toward zero). */
+static int64_t ceil_div(int64_t a, int64_t d) { return a / d + (a % d > 0); }
+
 /* history_range(): sum_{lo <= m < hi, m >= 1} W[row, m] window[m - 1], window[m - 1] =
  * P_{n-m}, for any representation (exact, mixed: float32 tail, shaped16: int16 body,
- * decimated: qwin[k - 1] = Q_{n-kD}, over every lag only: lo <= 1, hi = n_lags). */
+ * decimated: qwin[k - 1] = Q_{n-kD}; a lag range takes the coefficients whose kernel is
+ * centred in it, lag k D + L / 2, as _history.history_rows_decimated, so that ranges
+ * that tile the lags tile the sum). */
 static double history_range(const Rows *w, int64_t n_lags, int64_t row, int64_t lo, int64_t hi,
                             const double *window, const double *qwin) {
     lo = max64(lo, 1);
@@ -503,7 +508,12 @@ static double history_range(const Rows *w, int64_t n_lags, int64_t row, int64_t 
                          (size_t)(min64(hi, split) - lo));
     int64_t a = max64(lo, split), b = min64(hi, end);
     if (w->dec > 1) {
-        total += dot_f32(w->tail + row * (int64_t)w->tail_w, qwin + w->first - 1, w->tail_w);
+        int64_t half = (int64_t)w->kernel_w / 2;
+        int64_t k0 = max64(w->first, ceil_div(lo - half, w->dec));
+        int64_t k1 = min64(w->first + (int64_t)w->tail_w, ceil_div(hi - half, w->dec));
+        if (k1 > k0)
+            total += dot_f32(w->tail + row * (int64_t)w->tail_w + (k0 - w->first), qwin + k0 - 1,
+                             (size_t)(k1 - k0));
     } else if (b > a) {
         if (w->body_w)
             total += w->scale[row] * dot_i16(w->body + row * (int64_t)w->body_w + a,
@@ -512,8 +522,10 @@ static double history_range(const Rows *w, int64_t n_lags, int64_t row, int64_t 
             total += dot_f32(w->tail + row * (int64_t)w->tail_w + a, window + a - 1,
                              (size_t)(b - a));
     }
-    for (int64_t k = max64(lo, end); k < hi; k++)
-        total += w->last[row * (int64_t)w->last_w + (k - end)] * window[k - 1];
+    int64_t c = max64(lo, end);
+    if (hi > c)
+        total += dot_f64(w->last + row * (int64_t)w->last_w + (c - end), window + c - 1,
+                         (size_t)(hi - c));
     return total;
 }
 
@@ -525,8 +537,24 @@ static double decimated_sum(const Rows *w, int64_t row) {
     return c * h;
 }
 
-/* The represented weight of lag k of a row (WeightRows.row; not decimated rows). */
+/* The represented weight of lag k of a decimated row (_decimation.represented): w~[k]
+ * (the kernels of the coefficients covering k, in order), plus head or last. */
+static double decimated_at(const Rows *w, int64_t n_lags, int64_t row, int64_t k) {
+    int64_t d = w->dec, taps = (int64_t)w->kernel_w, end = n_lags - (int64_t)w->last_w;
+    if (k == 0) return w->head[row * (int64_t)w->head_w];
+    int64_t j0 = max64(w->first, ceil_div(k - taps + 1, d));
+    int64_t j1 = min64(w->first + (int64_t)w->tail_w - 1, k / d);
+    double total = 0.0;
+    for (int64_t j = j0; j <= j1; j++)
+        total += (double)w->tail[row * (int64_t)w->tail_w + (j - w->first)] * w->kernel[k - j * d];
+    if (k < (int64_t)w->head_w) total += w->head[row * (int64_t)w->head_w + k];
+    if (k >= end) total += w->last[row * (int64_t)w->last_w + (k - end)];
+    return total;
+}
+
+/* The represented weight of lag k of a row (WeightRows.row). */
 static double weight_at(const Rows *w, int64_t n_lags, int64_t row, int64_t k) {
+    if (w->dec > 1) return decimated_at(w, n_lags, row, k);
     int64_t split = w->split[row], end = n_lags - (int64_t)w->last_w;
     if (k < split) return w->head[row * (int64_t)w->head_w + k];
     if (k >= end) return w->last[row * (int64_t)w->last_w + (k - end)];
@@ -534,10 +562,10 @@ static double weight_at(const Rows *w, int64_t n_lags, int64_t row, int64_t k) {
     return (double)w->tail[row * (int64_t)w->tail_w + k];
 }
 
-/* sum_{lo <= m < hi} W[row, m] (the preloaded start's row sums; decimated: every lag). */
+/* sum_{lo <= m < hi} W[row, m] (the preloaded start's row sums). */
 static double weight_sum(const Rows *w, int64_t n_lags, int64_t row, int64_t lo, int64_t hi) {
     double total = 0.0;
-    if (w->dec > 1) {
+    if (w->dec > 1 && lo <= 0 && hi >= n_lags) { /* WeightRows.row_sums: every kernel inside */
         for (size_t k = 0; k < w->head_w; k++) total += w->head[row * (int64_t)w->head_w + k];
         for (size_t k = 0; k < w->last_w; k++) total += w->last[row * (int64_t)w->last_w + k];
         return total + decimated_sum(w, row);
@@ -1148,12 +1176,11 @@ static Weights *load_weights(const char *path, const LogSink *sink) {
         goto bad;
     }
     if (wt->rail.dec > 1 || (wt->has_sleeper && wt->sleeper.dec > 1)) {
-        /* one set of Q rings: the same kernel for both stacks, every lag in one term slot */
+        /* one set of Q rings: the same kernel for both stacks */
         const Rows *a = &wt->rail, *b = &wt->sleeper;
-        if (pv->kind != 0 || lo[0] > 1 || hi[0] != (int64_t)wt->n_lags ||
-            (wt->has_sleeper && (a->dec != b->dec || a->kernel_w != b->kernel_w ||
-                                 memcmp(a->kernel, b->kernel, a->kernel_w * 8) != 0))) {
-            why = "decimated rows need one kernel and the rows of one speed";
+        if (wt->has_sleeper && (a->dec != b->dec || a->kernel_w != b->kernel_w ||
+                                memcmp(a->kernel, b->kernel, a->kernel_w * 8) != 0)) {
+            why = "the rail and sleeper rows are decimated with different kernels";
             goto bad;
         }
         wt->q_len = a->first + (int64_t)a->tail_w;
