@@ -477,14 +477,33 @@ def test_kernel_compiled_ahead_equals_jit_and_needs_no_numba(cheap, model, tmp_p
     for run in (_advance, lambda rail, sleeper, *rest: module.advance(*rail, *sleeper, *rest)):
         s.reset()
         out = np.empty((n, 5))
-        run(s.rail_rows.arrays, s.sleeper_rows.arrays, s._buf, s._istate, s._fstate, s._params,
-            s.dt, zr, np.full(n, P0), np.zeros(n), out)  # fmt: skip
+        run(s.rail_rows.arrays, s.sleeper_rows.arrays, *s._decimation, s._buf, s._istate,
+            s._fstate, s._params, s.dt, zr, np.full(n, P0), np.zeros(n), out)  # fmt: skip
         outs.append(out)
     assert outs[0][:, 0].min() == 0.0  # the flat lifts the wheel off
     assert np.array_equal(outs[0], outs[1], equal_nan=True)  # the same source, bit for bit
-    w = st.convolution_weights(cheap.rail, CHEAP.dt)
+    # "decimated" rows (a band the step oversamples): the fit and the steps, bit for bit.
+    band = gm.compute_green_matrix(model.track, dataclasses.replace(CHEAP, fmax_hz=1000.0))
     from wheelrail_ros.model import _history
 
+    jit = _history.decimated_rows(band.rail, CHEAP.dt, 1000.0, from_green=True)
+    head, coef, last = np.empty_like(jit.head), np.empty_like(jit.tail), np.empty_like(jit.last)
+    module.decimate_green(np.array(band.rail), CHEAP.dt, True, jit.kernel, jit.decimation,
+                          jit.first, 1e-9, head, coef, last)  # fmt: skip
+    assert np.array_equal(head, jit.head) and np.array_equal(coef, jit.tail)
+    assert np.array_equal(last, jit.last)
+    s = make(band, model, initial="preloaded", sleeper=True)
+    assert s.weights == "decimated"
+    runs = []
+    for run in (_advance, lambda rail, sleeper, *rest: module.advance(*rail, *sleeper, *rest)):
+        s.reset()
+        out = np.empty((n, 5))
+        run(s.rail_rows.arrays, s.sleeper_rows.arrays, *s._decimation, s._buf, s._istate,
+            s._fstate, s._params, s.dt, zr, np.full(n, P0), np.zeros(n), out)  # fmt: skip
+        runs.append(out)
+    assert runs[0][:, 0].min() == 0.0
+    assert np.array_equal(runs[0], runs[1], equal_nan=True)
+    w = st.convolution_weights(cheap.rail, CHEAP.dt)
     ahead = _history.shaped16_rows(w, 32)
     body, last = np.zeros_like(ahead.body), np.zeros_like(ahead.last)
     module.shape_rows(w, 32, ahead.scale, body, last)

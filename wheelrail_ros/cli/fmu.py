@@ -18,7 +18,6 @@ Examples
 from __future__ import annotations
 
 import argparse
-import inspect
 import os
 import sys
 import time
@@ -310,8 +309,8 @@ def _run_speed(args: argparse.Namespace, model: Any, output: Path, start: float)
     estimate = 8.0 * speeds.size * (2 * len(offsets) - 1) * sr.DEFAULT_ROWS_PER_BAY * n_lags
     what = f"{speeds.size} speeds x {2 * len(offsets) - 1} offsets of Green matrices"
     check_memory(f"--speed-step {step:g}", estimate, what)
-    if args.precision is None:  # the varying-speed stepper's own default representation
-        weights = inspect.signature(speed_simulation.speed_rows).parameters["weights"].default
+    if args.precision is None:  # what the FMU's C holds for a varying speed (not "decimated")
+        weights = "mixed"
     else:
         weights = {"float64": "exact"}.get(args.precision, args.precision)
     precision = weights

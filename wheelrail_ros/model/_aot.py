@@ -30,7 +30,9 @@ from types import ModuleType
 
 from . import cache
 
-SOURCES = ("_aot.py", "_layout.py", "_weights.py", "_history.py", "_stepper_kernel.py")
+SOURCES = (
+    "_aot.py", "_layout.py", "_weights.py", "_decimation.py", "_history.py", "_stepper_kernel.py",
+)
 ENV_VAR = "WHEELRAIL_AOT"
 _LOADED: dict[str, ModuleType | None] = {}
 _NAME: list[str] = []
@@ -38,7 +40,8 @@ _NAME: list[str] = []
 # Argument types of the exported functions (C-contiguous arrays).
 _ROWS = "float64[:, ::1], int16[:, ::1], float64[::1], float32[:, ::1], float64[:, ::1], int64[::1]"
 ADVANCE_SIGNATURE = (
-    f"void({_ROWS}, {_ROWS}, float64[::1], int64[::1], float64[::1], float64[::1], float64, "
+    f"void({_ROWS}, {_ROWS}, float64[::1], int64, float64[:, :, ::1], int64[::1], "
+    "float64[::1], int64[::1], float64[::1], float64[::1], float64, "
     "float64[::1], float64[::1], float64[::1], float64[:, ::1])"
 )
 SHAPE_ROWS_SIGNATURE = "void(float64[:, ::1], int64, float64[::1], int16[:, ::1], float64[:, ::1])"
@@ -151,11 +154,11 @@ def build(directory: str | Path | None = None, *, force: bool = False) -> tuple[
 
             @cc.export("advance", ADVANCE_SIGNATURE)
             def _advance_flat(  # noqa: ANN202
-                h, b, s, t, la, sp, h2, b2, s2, t2, la2, sp2,
+                h, b, s, t, la, sp, h2, b2, s2, t2, la2, sp2, kern, first, qbuf, qhead,
                 buf, istate, fstate, params, dt, zr, p0, zw, out,
             ):  # fmt: skip
                 advance(
-                    (h, b, s, t, la, sp), (h2, b2, s2, t2, la2, sp2),
+                    (h, b, s, t, la, sp), (h2, b2, s2, t2, la2, sp2), kern, first, qbuf, qhead,
                     buf, istate, fstate, params, dt, zr, p0, zw, out,
                 )  # fmt: skip
 
@@ -177,6 +180,19 @@ def build(directory: str | Path | None = None, *, force: bool = False) -> tuple[
             cc.export("shape_green_ro", sig)(shape_green)
             sig = types.void(read_only, types.float64, types.float64[:, ::1])
             cc.export("conv_weights_ro", sig)(weights)
+            # The fit of "decimated" rows, through its dispatcher (keeping its numba flags).
+            decimate = _history._decimate_green
+
+            def _decimate_flat(g, dt, from_green, h, d, first, ridge, head, coef, last):  # noqa: ANN001, ANN202
+                decimate(g, dt, from_green, h, d, first, ridge, head, coef, last)
+
+            for suffix, green_type in (("", types.float64[:, ::1]), ("_ro", read_only)):
+                sig = types.void(
+                    green_type, types.float64, types.boolean, types.float64[::1], types.int64,
+                    types.int64, types.float64, types.float64[:, ::1], types.float32[:, ::1],
+                    types.float64[:, ::1],
+                )  # fmt: skip
+                cc.export("decimate_green" + suffix, sig)(_decimate_flat)
             try:
                 with contextlib.redirect_stdout(sys.stderr):
                     cc.compile()

@@ -29,11 +29,13 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
+from ._decimation import fit_block, make_decimate_green, normal_factor
 from ._weights import (  # noqa: F401 - re-exported: the rows these sums take
     REPRESENTATIONS,
     SHAPED16_HEAD_S,
     SHAPED16_RANGE,
     WeightRows,
+    decimated_rows,
     exact_from_green,
     exact_rows,
     make_shape_green,
@@ -83,6 +85,9 @@ _shape_rows = _jit(shape_rows)
 _weight_row = _jit(weight_row)
 _conv_weights = _jit(make_weights(_weight_row))
 _shape_green = _jit(make_shape_green(_shape_rows, _weight_row))
+_fit_block = _jit_sum(fit_block)
+_normal_factor = _jit(normal_factor)
+_decimate_green = _jit(make_decimate_green(_weight_row, _normal_factor, _fit_block))
 
 
 # -- the sums ----------------------------------------------------------------------------
@@ -147,6 +152,40 @@ def history_range(
             total += history_part(tail[row], window, a, b)
     for m in range(max(lo, e), hi):
         total += last[row, m - e] * window[m - 1]
+    return total
+
+
+@_jit_sum
+def _dot(a: npt.NDArray, x: Real) -> float:
+    """``sum_k a[k] x[k]`` over ``a`` (float64 or float32, summed in float64)."""
+    total = 0.0
+    for k in range(a.size):
+        total += np.float64(a[k]) * x[k]
+    return total
+
+
+@_jit
+def history_decimated(
+    head: Real,
+    tail: npt.NDArray[np.float32],
+    last: Real,
+    row: int,
+    first: int,
+    window: Real,
+    qwindow: Real,
+) -> float:
+    """Return the history sum of eq. (40) for ``"decimated"`` rows (:mod:`._decimation`).
+
+    ``window[m - 1]`` holds ``P_{n-m}``, ``qwindow[k - 1]`` the filtered force
+    ``Q_{n-kD}``: ``sum_{1<=m<H} head[row, m] P_{n-m} + sum_k c_k Q_{n-kD} +
+    sum_j last[row, j] P_{n-(M-E+j)}``.
+    """
+    n_head = head.shape[1]
+    n_last = last.shape[1]
+    n_lags = window.size + 1
+    total = history_part(head[row], window, 1, n_head)
+    total += _dot(tail[row], qwindow[first - 1 :])
+    total += _dot(last[row], window[n_lags - 1 - n_last :])
     return total
 
 
@@ -284,3 +323,67 @@ def history_rows(
                 for m in range(max(first, e), end):
                     out[t] += last[rows[t], m - e] * window[m - 1]
             q = r
+
+
+@_jit_inline
+def _part_from(
+    a: npt.NDArray, rows: npt.NDArray[np.int64], q: int, n: int, c0: int, c1: int,
+    x: Real, out: Real, scale: Real,
+) -> None:  # fmt: skip
+    """``out[t] += sum_{c0<=c<c1} a[rows[t], c] x[c]`` for t = q .. q+n-1 (zero-based x)."""
+    if c1 <= c0:
+        return
+    if c0 == 0:  # _part_rows indexes its window one below the column
+        for t in range(q, q + n):
+            out[t] += np.float64(a[rows[t], 0]) * x[0]
+        c0 = 1
+    if c1 > c0:
+        _part_rows(a, rows, q, n, c0, c1, x[1:], out, scale, False)
+
+
+@_jit
+def history_rows_decimated(
+    head: Real,
+    tail: npt.NDArray[np.float32],
+    last: Real,
+    scale: Real,
+    rows: npt.NDArray[np.int64],
+    starts: npt.NDArray[np.int64],
+    lo: npt.NDArray[np.int64],
+    hi: npt.NDArray[np.int64],
+    n_groups: int,
+    first: int,
+    n_taps: int,
+    decimation: int,
+    window: Real,
+    qwindow: Real,
+    out: Real,
+) -> None:
+    """:func:`history_rows` for a ``"decimated"`` stack (:mod:`._decimation`).
+
+    ``qwindow[k - 1]`` holds the filtered force ``Q_{n-kD}`` of the window's source.
+    Over a lag range ``lo <= m < hi`` a row sums its float64 head and last lags in the
+    range and the coefficients whose kernel is centred in it (lag ``k D + L // 2``):
+    over the whole row, the history sum of eq. (40); ranges that tile the lags tile
+    the sum.
+    """
+    n_head = head.shape[1]
+    n_last = last.shape[1]
+    n_coef = tail.shape[1]
+    n_lags = window.size + 1
+    e = n_lags - n_last
+    half = n_taps // 2
+    for g in range(n_groups):
+        t0, t1 = starts[g], starts[g + 1]
+        n = t1 - t0
+        for t in range(t0, t1):
+            out[t] = 0.0
+        a, b = max(lo[g], 1), min(hi[g], n_head)
+        if b > a:
+            _part_rows(head, rows, t0, n, a, b, window, out, scale, False)
+        # ceil((lo - half) / D) .. ceil((hi - half) / D), as coefficient columns
+        k0 = max(first, -((half - lo[g]) // decimation))
+        k1 = min(first + n_coef, -((half - hi[g]) // decimation))
+        _part_from(tail, rows, t0, n, k0 - first, k1 - first, qwindow[first - 1 :], out, scale)
+        a, b = max(lo[g], e), min(hi[g], n_lags)
+        _part_from(last, rows, t0, n, a - e, b - e, window[e - 1 :], out, scale)

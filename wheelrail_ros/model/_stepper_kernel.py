@@ -13,7 +13,7 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-from ._history import HAVE_NUMBA, _jit, _jit_sum, history_range  # noqa: F401 - re-exported
+from ._history import HAVE_NUMBA, _dot, _jit, _jit_sum, history_decimated, history_range  # noqa: F401 - re-exported
 from ._history import history as _history  # noqa: F401 - the old name
 from ._layout import (  # noqa: F401 - re-exported: the layouts of the state arrays
     _F_P,
@@ -89,6 +89,10 @@ def _solve_contact(free: float, compliance: float, params: Real) -> tuple[float,
 def _advance(
     rail: tuple,
     sleeper: tuple,
+    kernel: Real,
+    first: int,
+    qbuf: Real,
+    qhead: npt.NDArray[np.int64],
     buf: Real,
     istate: npt.NDArray[np.int64],
     fstate: Real,
@@ -119,23 +123,35 @@ def _advance(
     n = istate[_I_STEP]
     z, v, p, p0_prev = fstate[_F_Z], fstate[_F_V], fstate[_F_P], fstate[_F_P0]
     w, s = fstate[_F_W], fstate[_F_S]
+    decimated = kernel.size > 0
+    n_phases = qbuf.shape[1]
+    n_ring = qbuf.shape[2] // 2
+    phase = (n + 1) % n_phases
     for k in range(roughness.size):
         n += 1
         row += 1
         if row == n_rows:
             row = 0
         # History of eq. (40): buf[head + m - 1] holds P_{n-m}, contiguous. This sum
-        # streams one weight row per step (8.6 KiB in "shaped16", 31 KiB exact).
+        # streams one weight row per step (5.3 KiB "decimated", 31 KiB exact).
         window = buf[head : head + n_lags - 1]  # window[m - 1] = P_{n-m}, m >= 1
-        b = history_range(
-            rail_head, rail_body, rail_scale, rail_tail, rail_last, rail_split,
-            row, 0, n_lags, window,
-        )  # fmt: skip
         bs = 0.0
-        if with_sleeper:
-            bs = history_range(
-                sl_head, sl_body, sl_scale, sl_tail, sl_last, sl_split, row, 0, n_lags, window
-            )
+        if decimated:
+            qh = qhead[phase]
+            qwindow = qbuf[0, phase, qh : qh + n_ring]  # qwindow[k - 1] = Q_{n-kD}
+            b = history_decimated(rail_head, rail_tail, rail_last, row, first, window, qwindow)
+            if with_sleeper:
+                bs = history_decimated(sl_head, sl_tail, sl_last, row, first, window, qwindow)
+        else:
+            b = history_range(
+                rail_head, rail_body, rail_scale, rail_tail, rail_last, rail_split,
+                row, 0, n_lags, window,
+            )  # fmt: skip
+            if with_sleeper:
+                bs = history_range(
+                    sl_head, sl_body, sl_scale, sl_tail, sl_last, sl_split, row, 0, n_lags,
+                    window,
+                )  # fmt: skip
         a = rail_head[row, 0]
         p_prev = p
         p0 = static_load[k]
@@ -161,6 +177,13 @@ def _advance(
         head = head - 1 if head > 0 else n_lags - 1
         buf[head] = p
         buf[head + n_lags] = p
+        if decimated:  # Q_n, into the ring of this step's phase
+            q = _dot(kernel, buf[head:])
+            qh = qhead[phase] - 1 if qhead[phase] > 0 else n_ring - 1
+            qhead[phase] = qh
+            qbuf[0, phase, qh] = q
+            qbuf[0, phase, qh + n_ring] = q
+            phase = phase + 1 if phase + 1 < n_phases else 0
         s = sl_head[row, 0] * p + bs if with_sleeper else math.nan
         out[k, _O_P] = p
         out[k, _O_ZW] = z

@@ -12,6 +12,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .excitation import Excitation
+from .parameters import Contact, Wheel
 
 Real = npt.NDArray[np.float64]
 
@@ -124,3 +125,13 @@ def lead_trajectory(
         x = start + (done + 1 + np.arange(n_steps)) * step_length
         return x, np.full(n_steps, step_length / dt)
     return x0 + (1 + np.arange(n_steps)) * (v0 * dt), np.full(n_steps, v0)
+
+
+def per_wheel(name: str, value: object, n: int) -> list:
+    """``value`` for each of ``n`` wheels: one for all, or a sequence of ``n``."""
+    if isinstance(value, (Wheel, Contact, str)) or value is None:
+        return [value] * n
+    items = list(value)  # type: ignore[call-overload]
+    if len(items) != n:
+        raise ValueError(f"{name}: {len(items)} given for {n} wheels")
+    return items

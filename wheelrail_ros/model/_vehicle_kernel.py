@@ -27,7 +27,7 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-from ._history import _jit, history_part, history_range, history_rows
+from ._history import _dot, _jit, history_part, history_range, history_rows, history_rows_decimated
 from ._layout import (
     _F_P,
     _F_P0,
@@ -89,6 +89,10 @@ def _advance_vehicle(
     tail: npt.NDArray[np.float32],
     last: Real,
     split: npt.NDArray[np.int64],
+    kernel: Real,
+    first: int,
+    qbuf: Real,
+    qhead: npt.NDArray[np.int64],
     d64: Real,
     t_row: npt.NDArray[np.int64],
     t_coef: Real,
@@ -121,7 +125,9 @@ def _advance_vehicle(
     the receiver's (0 for a plain defect) and ``static_load``/``wheel_in`` are unused.
     ``groups`` are the starts of the runs of term slots with one lag range (and its
     end), :func:`slot_groups`; ``g_idx`` (2, U L), ``g_work`` (2, U L) and
-    ``g_bounds`` (3, L + 1) are scratch.
+    ``g_bounds`` (3, L + 1) are scratch. For a ``"decimated"`` stack (``kernel`` not
+    empty), ``qbuf[s]`` (D, 2 K_r) are source s's rings of the filtered force and
+    ``qhead`` (D,) their heads (:func:`._decimation.q_rings`), advanced here.
     """
     n_unknowns = fstate.shape[0]
     n_lags = istate[3]
@@ -129,9 +135,13 @@ def _advance_vehicle(
     b, f, cw, zfree, p, iters = (
         scratch[0], scratch[1], scratch[2], scratch[3], scratch[4], scratch[5],
     )  # fmt: skip
+    decimated = kernel.size > 0
+    n_phases = qbuf.shape[1]
+    n_ring = qbuf.shape[2] // 2
     for k in range(roughness.shape[0]):
         n = istate[_I_STEP] + 1
         ring = istate[_I_HEAD]
+        phase = n % n_phases
         # (1)-(2): the weight terms of every receiver/source pair, the history of eq. (40).
         # Per source and lag range, the rows of all its terms are summed in one pass
         # over the source's window (history_rows).
@@ -174,10 +184,18 @@ def _advance_vehicle(
             if n_t == 0:
                 continue
             g_bounds[0, n_g] = n_t
-            history_rows(
-                head, body, scale, tail, last, split, g_idx[0], g_bounds[0], g_bounds[1],
-                g_bounds[2], n_g, window, g_work[1],
-            )  # fmt: skip
+            if decimated:
+                qh = qhead[phase]
+                history_rows_decimated(
+                    head, tail, last, scale, g_idx[0], g_bounds[0], g_bounds[1], g_bounds[2],
+                    n_g, first, kernel.size, n_phases, window, qbuf[j, phase, qh : qh + n_ring],
+                    g_work[1],
+                )  # fmt: skip
+            else:
+                history_rows(
+                    head, body, scale, tail, last, split, g_idx[0], g_bounds[0], g_bounds[1],
+                    g_bounds[2], n_g, window, g_work[1],
+                )  # fmt: skip
             for t in range(n_t):
                 c = g_work[0, t]
                 part = g_work[1, t]
@@ -248,5 +266,13 @@ def _advance_vehicle(
             out[k, i, _O_W] = w
             out[k, i, _O_S] = math.nan
             out[k, i, _O_ITER] = iters[i]
+        if decimated:  # each source's Q_n, into the rings of this step's phase
+            qh = qhead[phase] - 1 if qhead[phase] > 0 else n_ring - 1
+            qhead[phase] = qh
+            for i in range(n_unknowns):
+                base = 2 * n_lags * i + ring
+                q = _dot(kernel, buf[base : base + kernel.size])
+                qbuf[i, phase, qh] = q
+                qbuf[i, phase, qh + n_ring] = q
         istate[_I_HEAD] = ring
         istate[_I_STEP] = n

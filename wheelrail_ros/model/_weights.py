@@ -17,7 +17,7 @@ import numpy.typing as npt
 
 Real = npt.NDArray[np.float64]
 
-REPRESENTATIONS = ("shaped16", "exact", "mixed")
+REPRESENTATIONS = ("shaped16", "exact", "mixed", "decimated")
 SHAPED16_MAX_DT = 40e-6
 """The largest step (s) at which the steppers default to ``"shaped16"`` (default_weights)."""
 # The float64 head of "shaped16": the lags of the row's peak, where the force's second
@@ -28,16 +28,26 @@ SHAPED16_HEAD_S = 3.2e-3
 SHAPED16_RANGE = 32000.0
 
 
-def default_weights(dt: float) -> str:
+def default_weights(dt: float, fmax_hz: float | None = None, n_lags: int | None = None) -> str:
     """Return the default representation of the steppers' weights for the step ``dt`` (s).
 
-    ``"shaped16"`` up to :data:`SHAPED16_MAX_DT`, else ``"exact"``. Its rounding error
+    Given the band ``fmax_hz`` and the row length ``n_lags`` (a stepper that sums
+    ``"decimated"`` rows: the one-wheel :class:`~.stepper.Stepper`), ``"decimated"``
+    wherever it applies (:mod:`._decimation`: dt <= 1 / (6.8 fmax), 102 us at the
+    default band). Otherwise ``"shaped16"`` up to :data:`SHAPED16_MAX_DT`, else
+    ``"exact"``. Its rounding error
     grows about as dt squared: the contact force against the exact weights over a
     1.5 mm x 120 mm wheel flat that lifts the wheel off (UIC60, 24 m/s, memory 0.1 s)
     is 2.1e-7 at 25 us, 7.8e-7 at 40 us, 9.7e-7 at 50 us and 4.9e-6 at 100 us
     (3.5e-8 to 7.0e-7 over a 12 um / 60 mm corrugation). At a coarser step the rows
     are short and exact weights cost little.
     """
+    if fmax_hz is not None and n_lags is not None:
+        from . import _decimation as dec
+
+        d = dec.decimation_factor(dt, fmax_hz)
+        if dec.layout(n_lags, shaped16_head(dt, n_lags), d) is not None:
+            return "decimated"
     return "shaped16" if dt <= SHAPED16_MAX_DT * (1.0 + 1e-9) else "exact"
 
 
@@ -53,7 +63,11 @@ class WeightRows:
       the lag itself (``n_lags`` columns, those below ``s`` unused);
     - ``m >= e``: ``last[r, m - e]`` (float64).
 
-    ``"exact"``: ``split = n_lags``, no body, tail or last columns.
+    ``"exact"``: ``split = n_lags``, no body, tail or last columns. ``"decimated"``
+    (:mod:`._decimation`): ``tail`` holds the coefficients on the grid of
+    ``decimation`` steps from ``first``, ``kernel`` interpolates them, ``head`` and
+    ``last`` hold the exact weights less the interpolated ones; ``lags`` is
+    ``n_lags``.
     """
 
     representation: str
@@ -63,6 +77,10 @@ class WeightRows:
     tail: npt.NDArray[np.float32]
     last: Real
     split: npt.NDArray[np.int64]
+    kernel: Real = dataclasses.field(default_factory=lambda: np.zeros(0))
+    decimation: int = 1
+    first: int = 0
+    lags: int = 0
 
     @property
     def n_rows(self) -> int:
@@ -72,6 +90,8 @@ class WeightRows:
     @property
     def n_lags(self) -> int:
         """Lags per row."""
+        if self.decimation > 1:
+            return self.lags
         if self.last.shape[1]:
             return self.body.shape[1]
         return max(self.head.shape[1], self.body.shape[1], self.tail.shape[1])
@@ -83,6 +103,8 @@ class WeightRows:
 
     def row(self, r: int) -> Real:
         """Row ``r``'s represented weights as float64 (every lag, exactly)."""
+        if self.decimation > 1:
+            return self._decimated(slice(r, r + 1))[0]
         n, s = self.n_lags, int(self.split[r])
         e = n - self.last.shape[1]
         w = np.empty(n)
@@ -96,6 +118,8 @@ class WeightRows:
 
     def weights(self) -> Real:
         """Every row's represented weights as float64 (rows x lags), exactly."""
+        if self.decimation > 1:
+            return self._decimated(slice(None))
         splits = np.unique(self.split)
         if splits.size != 1:
             return np.stack([self.row(r) for r in range(self.n_rows)])
@@ -112,6 +136,10 @@ class WeightRows:
 
     def row_sums(self) -> Real:
         """Sum of each row's represented weights."""
+        if self.decimation > 1:
+            # sum_m w~[m] = sum(h) sum_k c_k: every coefficient's kernel lies inside the row.
+            total = self.kernel.sum() * self.tail.sum(axis=1, dtype=np.float64)
+            return total + self.head.sum(axis=1) + self.last.sum(axis=1)
         splits = np.unique(self.split)
         if splits.size != 1:
             return np.array([self.row(r).sum() for r in range(self.n_rows)])
@@ -127,14 +155,23 @@ class WeightRows:
     @property
     def nbytes(self) -> int:
         """Bytes held."""
-        return sum(a.nbytes for a in self.arrays)
+        return sum(a.nbytes for a in self.arrays) + self.kernel.nbytes
 
     def row_bytes(self, r: int = 0) -> int:
         """Bytes a full-range history sum of row ``r`` reads."""
+        if self.decimation > 1:
+            return self.head[r].nbytes + self.tail[r].nbytes + self.last[r].nbytes
         n, s = self.n_lags, int(self.split[r])
         e = n - self.last.shape[1]
         item = 2 if self.body.shape[1] else 4
         return 8 * s + item * (e - s) + 8 * (n - e)
+
+
+    def _decimated(self, rows: slice) -> Real:
+        from ._decimation import represented
+
+        return represented(self.head[rows], self.tail[rows], self.last[rows], self.kernel,
+                           self.decimation, self.first, self.lags)  # fmt: skip
 
 
 def _no_columns(n_rows: int) -> dict:
@@ -326,6 +363,70 @@ def shaped16_rows(weights: Real, head: int) -> WeightRows:
     )  # fmt: skip
 
 
+def decimated_rows(
+    weights: Real, dt: float, fmax_hz: float, *, from_green: bool = False
+) -> WeightRows | None:
+    """Represent weight rows (or, ``from_green``, Green rows) as ``"decimated"``.
+
+    See :mod:`._decimation`; None when the scheme does not apply (``D < 2``: the step
+    does not oversample the band ``fmax_hz`` enough, or the rows are too short).
+    """
+    from . import _decimation as dec
+
+    g = np.asarray(weights)
+    if g.ndim != 2 or g.shape[1] < 1:
+        raise ValueError(f"weight rows must be a 2-D array with lags, got shape {g.shape}")
+    n_rows, n_lags = g.shape
+    d = dec.decimation_factor(dt, fmax_hz)
+    head = shaped16_head(dt, n_lags)
+    fit = dec.layout(n_lags, head, d)
+    if fit is None:
+        return None
+    if not np.all(np.isfinite(g)):
+        raise ValueError("decimated: the weights are not all finite")
+    if g.dtype != np.float64 or not g.flags.c_contiguous:
+        g = np.ascontiguousarray(g, dtype=np.float64)
+    first, n_coef = fit
+    h = dec.interpolation_kernel(d)
+    out_head = np.empty((n_rows, head))
+    coef = np.empty((n_rows, n_coef), dtype=np.float32)
+    last = np.empty((n_rows, h.size))
+    name = "decimate_green" if g.flags.writeable else "decimate_green_ro"
+    _compiled(name)(g, float(dt), bool(from_green), h, d, first, dec.RIDGE, out_head, coef, last)
+    return WeightRows(
+        representation="decimated", head=out_head, body=np.zeros((n_rows, 0), np.int16),
+        scale=np.ones(n_rows), tail=coef, last=last,
+        split=np.full(n_rows, head, dtype=np.int64), kernel=h, decimation=d, first=first,
+        lags=n_lags,
+    )  # fmt: skip
+
+
+def rows_from_green(
+    green: Real, weights: str, dt: float, split: int = 1, fmax_hz: float | None = None
+) -> WeightRows:
+    """Return the weight rows of a Green matrix in ``weights``, compiled straight from it.
+
+    ``split``: the float64 head of ``"mixed"``; ``fmax_hz``: the band, for ``"decimated"``
+    (refused by name where the step does not oversample it enough).
+    """
+    if weights == "decimated":
+        rows = decimated_rows(green, dt, fmax_hz or 0.0, from_green=True)
+        if rows is None:
+            raise ValueError(
+                f'weights="decimated" needs a step that oversamples the band and a memory of a '
+                f"few ms: dt <= 1 / (6.8 fmax) = {1e6 / (6.8 * (fmax_hz or 0.0) or 1.0):.3g} us "
+                f"for fmax {fmax_hz!r} Hz; got dt = {dt * 1e6:.3g} us, {np.shape(green)[1]} lags"
+            )
+        return rows
+    if weights == "shaped16":
+        return shaped16_from_green(green, dt)
+    if weights == "exact":
+        return exact_from_green(green, dt)
+    from .stepper import convolution_weights
+
+    return weight_rows(convolution_weights(np.asarray(green), dt), weights, dt, split)
+
+
 def weight_rows(weights: Real, representation: str, dt: float, split: int = 1) -> WeightRows:
     """Weight rows in ``representation``; ``split``: the float64 head of ``"mixed"``."""
     if representation == "exact":
@@ -334,6 +435,8 @@ def weight_rows(weights: Real, representation: str, dt: float, split: int = 1) -
         return mixed_rows(weights, split)
     if representation == "shaped16":
         return shaped16_rows(weights, shaped16_head(dt, np.shape(weights)[1]))
+    if representation == "decimated":
+        raise ValueError('"decimated" rows need the band: decimated_rows(weights, dt, fmax_hz)')
     raise ValueError(
         f"weights must be one of {', '.join(REPRESENTATIONS)}, got {representation!r}"
     )
@@ -360,9 +463,18 @@ def stack_rows(parts: list[WeightRows] | tuple[WeightRows, ...]) -> WeightRows:
                       for a in arrays]  # fmt: skip
         return np.ascontiguousarray(np.concatenate(arrays))
 
+    kind = kinds.pop()
+    extra = {}
+    if kind == "decimated":
+        p0 = parts[0]
+        if any(p.decimation != p0.decimation or p.first != p0.first or p.tail.shape[1]
+               != p0.tail.shape[1] or not np.array_equal(p.kernel, p0.kernel) for p in parts):
+            raise ValueError("stack_rows: the decimated parts have different grids")  # fmt: skip
+        extra = {"kernel": p0.kernel, "decimation": p0.decimation, "first": p0.first,
+                 "lags": p0.lags}  # fmt: skip
     return WeightRows(
-        representation=kinds.pop(), head=head, body=cat("body"), scale=cat("scale"),
-        tail=cat("tail"), last=cat("last"), split=cat("split"),
+        representation=kind, head=head, body=cat("body"), scale=cat("scale"),
+        tail=cat("tail"), last=cat("last"), split=cat("split"), **extra,
     )  # fmt: skip
 
 

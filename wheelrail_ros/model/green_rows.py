@@ -47,8 +47,13 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from ._weights import REPRESENTATIONS, WeightRows, default_weights, stack_rows, weight_rows
-from .stepper import convolution_weights
+from ._weights import (
+    REPRESENTATIONS,
+    WeightRows,
+    default_weights,
+    rows_from_green,
+    stack_rows,
+)
 from .vehicle_green import VehicleGreen
 
 Real = npt.NDArray[np.float64]
@@ -56,19 +61,19 @@ PRECISIONS = ("double", "mixed")
 
 
 def weight_stack(
-    matrices: list[Real] | tuple[Real, ...], dt: float, weights: str, splits: list[int]
-) -> WeightRows:
+    matrices: list[Real] | tuple[Real, ...], dt: float, weights: str, splits: list[int],
+    fmax_hz: float | None = None,
+) -> WeightRows:  # fmt: skip
     """Stack the convolution weights of ``matrices`` (each N_rows x N_t) as one :class:`WeightRows`.
 
     ``weights``: the representation (:mod:`._history`); with ``"mixed"``,
-    ``splits[q]`` is matrix q's float64 head (float32 from that lag on).
+    ``splits[q]`` is matrix q's float64 head (float32 from that lag on); ``"decimated"``
+    needs the band ``fmax_hz`` of the matrices.
     """
     if weights not in REPRESENTATIONS:
         raise ValueError(f"weights must be one of {', '.join(REPRESENTATIONS)}, got {weights!r}")
-    return stack_rows(
-        [weight_rows(convolution_weights(m, dt), weights, dt, q) for m, q in zip(matrices, splits,
-                                                                                strict=True)]
-    )  # fmt: skip
+    return stack_rows([rows_from_green(m, weights, dt, q, fmax_hz)
+                       for m, q in zip(matrices, splits, strict=True)])  # fmt: skip
 
 
 def static_rows(provider: Any) -> WeightRows:
@@ -118,10 +123,11 @@ class PeriodicRows:
         the cross weights from lag 1 on, are stored as float32 (``weights="mixed"``).
     tail_float32_after : float
         With ``"mixed"``: the lag (s) from which a wheel's own weights are float32.
-    weights : {"shaped16", "exact", "mixed"}, optional
+    weights : {"decimated", "shaped16", "exact", "mixed"}, optional
         The representation (:mod:`._history`); default: ``"mixed"`` with
-        ``precision="mixed"``, else :func:`~._weights.default_weights` of dt
-        (``"shaped16"`` up to 40 us, ``"exact"`` above).
+        ``precision="mixed"``, else :func:`~._weights.default_weights` of dt and the
+        band, as the one-wheel Stepper: ``"decimated"`` where the step oversamples the
+        band (:mod:`._decimation`), else ``"shaped16"`` up to 40 us, ``"exact"`` above.
     """
 
     max_chunk = 1 << 30
@@ -146,10 +152,13 @@ class PeriodicRows:
         self.n_rows = n_rows
         self.n_lags = n_lags
         if weights is None:
-            weights = "mixed" if precision == "mixed" else default_weights(s.dt)
+            weights = (
+                "mixed" if precision == "mixed"
+                else default_weights(s.dt, s.fmax_hz, green.shape[1])
+            )  # fmt: skip
         own = min(n_lags, max(1, round(tail_float32_after / s.dt)))
         splits = [own if d == 0.0 else 1 for _, d in green.keys]
-        self.weights = weight_stack(green.matrices, s.dt, weights, splits)
+        self.weights = weight_stack(green.matrices, s.dt, weights, splits, s.fmax_hz)
         self.lo = np.array([0], dtype=np.int64)
         self.hi = np.array([n_lags], dtype=np.int64)
         index = np.asarray(green.pair_index, dtype=np.int64)

@@ -41,7 +41,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ._history import _jit
-from ._weights import REPRESENTATIONS, exact_rows
+from ._weights import REPRESENTATIONS, default_weights, exact_rows
 from .green_rows import weight_stack
 from .stepper import convolution_weights
 from .vehicle_green import DEFAULT_REACH_M, check_offsets, closest_distance
@@ -119,10 +119,14 @@ class SpeedRows:
         Upper lag edges (s) of the blocks after the first; each block takes its
         rows at the effective speed of its middle lag. ``()``: one block at the
         speed of the last step (the plain quasi-static route).
-    weights : {"mixed", "exact", "shaped16"}
-        The representation of the weights (:mod:`._history`); ``"mixed"`` (the
-        default, what the FMU's speed input mirrors): float32 from
-        ``tail_float32_after`` on; ``"shaped16"`` is faster.
+    weights : {"decimated", "mixed", "exact", "shaped16"}, optional
+        The representation of the weights (:mod:`._history`). Default
+        ``"decimated"`` where the step oversamples the table's band
+        (:mod:`._decimation`: 8.1 MB for one wheel at 20-30 m/s on the default track,
+        1.5x the constant-speed matrix), else ``"mixed"``: float32 from
+        ``tail_float32_after`` on (what the FMU's speed input holds). With
+        ``"decimated"`` a lag block takes the coefficients whose kernel is centred in
+        it, so its edge blends over the kernel's width (0.8 ms at 25 us).
     tail_float32_after : float
         With ``"mixed"``, s.
     reach : float
@@ -142,11 +146,14 @@ class SpeedRows:
         *,
         rows_per_bay: int = DEFAULT_ROWS_PER_BAY,
         blocks: Sequence[float] = DEFAULT_BLOCKS,
-        weights: str = "mixed",
+        weights: str | None = None,
         tail_float32_after: float = 0.01,
         reach: float = DEFAULT_REACH_M,
         matrices: Sequence[Real] | None = None,
     ) -> None:
+        if weights is None:
+            fits = default_weights(table.dt, table.fmax_hz, int(table.n_lags)) == "decimated"
+            weights = "decimated" if fits else "mixed"
         if weights not in REPRESENTATIONS:
             kinds = ", ".join(REPRESENTATIONS)
             raise ValueError(f"weights must be one of {kinds}, got {weights!r}")
@@ -182,7 +189,8 @@ class SpeedRows:
         if len(matrices) != expect[0] or any(m.shape != expect[1:] for m in matrices):
             raise ValueError(f"matrices: expected {expect[0]} of shape {expect[1:]}")
         split = min(self.n_lags, max(1, round(tail_float32_after / self.dt)))
-        self.weights = weight_stack(list(matrices), self.dt, weights, [split] * len(matrices))
+        self.weights = weight_stack(list(matrices), self.dt, weights, [split] * len(matrices),
+                                    table.fmax_hz)  # fmt: skip
         self.precision = {"exact": "double"}.get(weights, weights)  # the older name
         self._d64 = np.zeros((0, self.n_lags))
 

@@ -52,7 +52,7 @@ def speed_rows(
     speed_step: float = DEFAULT_SPEED_STEP,
     rows_per_bay: int = DEFAULT_ROWS_PER_BAY,
     blocks: Sequence[float] = DEFAULT_BLOCKS,
-    weights: str = "mixed",
+    weights: str | None = None,
     precision: str | None = None,
     reach: float = DEFAULT_REACH_M,
     cache_dir: str | Path | None = None,

@@ -28,6 +28,7 @@ import math
 import numpy as np
 import numpy.typing as npt
 
+from ._decimation import restored_rings, source_rings
 from ._layout import (  # noqa: F401 - layouts re-used by the N-wheel stepper
     _F_P,
     _F_P0,
@@ -57,8 +58,7 @@ from ._weights import (
     REPRESENTATIONS,
     WeightRows,
     default_weights,
-    exact_from_green,
-    shaped16_from_green,
+    rows_from_green,
     weight_rows,
 )
 from .excitation import Excitation
@@ -91,8 +91,10 @@ def _kernel():  # noqa: ANN202
         if module is not None:
             flat = module.advance
 
-            def advance(rail, sleeper, buf, istate, fstate, params, dt, zr, p0, zw, out):  # noqa: ANN001, ANN202
-                flat(*rail, *sleeper, buf, istate, fstate, params, dt, zr, p0, zw, out)
+            def advance(rail, sleeper, kernel, first, qbuf, qhead, buf, istate, fstate, params,  # noqa: ANN001, ANN202
+                        dt, zr, p0, zw, out):  # fmt: skip
+                flat(*rail, *sleeper, kernel, first, qbuf, qhead, buf, istate, fstate, params,
+                     dt, zr, p0, zw, out)  # fmt: skip
 
             _KERNEL.append(advance)
         else:
@@ -134,15 +136,6 @@ def convolution_weights(green: Real, dt: float) -> Real:
     return dt * w
 
 
-def _rows(green: Real, weights: str, dt: float, split: int) -> WeightRows:
-    """Return the weight rows of a Green matrix in ``weights``, compiled straight from it."""
-    if weights == "shaped16":
-        return shaped16_from_green(green, dt)
-    if weights == "exact":
-        return exact_from_green(green, dt)
-    return weight_rows(convolution_weights(green, dt), weights, dt, split)
-
-
 @dataclasses.dataclass(frozen=True)
 class StepResult:
     """The state after one step: time (s), position (m), force (N), displacements (m)."""
@@ -163,6 +156,10 @@ class StepperState:
     buffer: Real
     istate: npt.NDArray[np.int64]
     fstate: Real
+    # "decimated" rows: the filtered-force rings and their heads (derived from the
+    # force history, kept so that a restored run continues bit for bit).
+    rings: Real | None = None
+    ring_heads: npt.NDArray[np.int64] | None = None
 
 
 class Stepper:
@@ -195,17 +192,21 @@ class Stepper:
         Also convolve the sleeper matrix for the displacement of the sleeper
         nearest the contact point (NaN otherwise); it costs about a third more
         per step.
-    weights : {"shaped16", "exact", "mixed"}, optional
+    weights : {"decimated", "shaped16", "exact", "mixed"}, optional
         How the convolution weights are held (:mod:`._history`). Default
-        :func:`~._weights.default_weights` of dt: ``"shaped16"`` up to dt = 40 us,
-        ``"exact"`` above. ``"shaped16"``: the lags below 3.2 ms and the last two
-        in float64, the others 16-bit with second-order error feedback: a quarter
-        of the bytes per step (about 2x faster: stepping is bound by memory
-        bandwidth), the contact force within 2.1e-7 of the exact weights at
-        dt = 25 us even over a wheel flat that lifts the wheel off (7.8e-7 at
-        40 us; it grows about as dt squared). ``"exact"``: every weight float64.
-        ``"mixed"``: float64 up to ``tail_float32_after``, float32 after. The FMU
-        holds the same rows as this default (``wheelrail fmu --precision``).
+        :func:`~._weights.default_weights` of dt and the band: ``"decimated"``
+        where the step oversamples the band enough (dt <= 1 / (6.8 fmax): 102 us
+        at the default 2872 Hz), else ``"shaped16"`` up to dt = 40 us, else
+        ``"exact"``. ``"decimated"`` (:mod:`._decimation`): the lags below 3.2 ms
+        and the last few in float64, the others interpolated from float32
+        coefficients every D steps (D = 4 by default): 5.3 KiB per step instead of
+        31 KiB, the contact force within 1.1e-7 of the exact weights at dt = 25 us
+        (stepping is bound by memory bandwidth). ``"shaped16"``: the lags below
+        3.2 ms and the last two in float64, the others 16-bit with second-order
+        error feedback: 8.6 KiB per step, the contact force within 2.1e-7 of the
+        exact weights at dt = 25 us even over a wheel flat that lifts the wheel off
+        (7.8e-7 at 40 us; it grows about as dt squared). ``"exact"``: every weight
+        float64. ``"mixed"``: float64 up to ``tail_float32_after``, float32 after.
     tail_float32_after : float, optional
         The lag time (s) from which ``"mixed"`` stores float32; giving it implies
         ``weights="mixed"`` (:func:`round_tail` gives the same doubles).
@@ -255,7 +256,10 @@ class Stepper:
         self.start = float(start)
         self._start_index = round(k)
         if weights is None:
-            weights = "mixed" if tail_float32_after is not None else default_weights(s.dt)
+            weights = (
+                "mixed" if tail_float32_after is not None
+                else default_weights(s.dt, s.fmax_hz, green.rail.shape[1])
+            )  # fmt: skip
         if weights not in REPRESENTATIONS:
             raise ValueError(
                 f"weights must be one of {', '.join(REPRESENTATIONS)}, got {weights!r}"
@@ -272,11 +276,11 @@ class Stepper:
             raise ValueError('weights="mixed" needs tail_float32_after (s)')
         self.weights = weights
         self.tail_float32_after = tail_float32_after
-        self.rail_rows: WeightRows = _rows(green.rail, weights, s.dt, split)
+        self.rail_rows: WeightRows = rows_from_green(green.rail, weights, s.dt, split, s.fmax_hz)
         self._row_sums = self.rail_rows.row_sums()
         # Without the sleeper output its weights are never read: skip the 32 MB.
         self.sleeper_rows: WeightRows = (
-            _rows(green.sleeper, weights, s.dt, split)
+            rows_from_green(green.sleeper, weights, s.dt, split, s.fmax_hz)
             if self.sleeper
             else weight_rows(np.zeros((1, green.sleeper.shape[1])), "exact", s.dt)
         )
@@ -346,7 +350,14 @@ class Stepper:
             self._fstate[_F_P] = p0
             self._fstate[_F_Z] = w0 + self.hertz_deflection(p0) + roughness
             self._fstate[_F_V] = (ahead - w0) / self.dt
+        self._fill_rings()
         self.initial = initial
+
+    def _fill_rings(self, state: StepperState | None = None) -> None:
+        """Set the filtered-force rings (``"decimated"``): a saved state's, else rebuilt."""
+        self._decimation = restored_rings(state, getattr(self, "_decimation", None)) or (
+            source_rings(self.rail_rows, self._buf, 1, int(self._istate[_I_HEAD]), self.n_steps)
+        )
 
     # -- state ---------------------------------------------------------------------------
     @property
@@ -399,7 +410,9 @@ class Stepper:
 
     def save_state(self) -> StepperState:
         """Return a copy of the whole state; :meth:`restore_state` brings it back."""
-        return StepperState(self._buf.copy(), self._istate.copy(), self._fstate.copy())
+        _, _, qbuf, qhead = self._decimation
+        return StepperState(self._buf.copy(), self._istate.copy(), self._fstate.copy(),
+                            qbuf.copy(), qhead.copy())  # fmt: skip
 
     def restore_state(self, state: StepperState) -> None:
         """Return to a state from :meth:`save_state`."""
@@ -408,6 +421,7 @@ class Stepper:
         self._buf[:] = state.buffer
         self._istate[:] = state.istate
         self._fstate[:] = state.fstate
+        self._fill_rings(state)
 
     # -- stepping ------------------------------------------------------------------------
     def positions(self, n_steps: int) -> Real:
@@ -453,7 +467,8 @@ class Stepper:
         zr1, p01, zw1, out = self._one
         zr1[0], p01[0], zw1[0] = roughness, p0, zw
         _kernel()(
-            self.rail_rows.arrays, self.sleeper_rows.arrays, self._buf, self._istate, self._fstate,
+            self.rail_rows.arrays, self.sleeper_rows.arrays, *self._decimation, self._buf,
+            self._istate, self._fstate,
             self._params, self.dt, zr1, p01, zw1, out,
         )  # fmt: skip
         p = float(out[0, _O_P])
@@ -548,7 +563,8 @@ class Stepper:
         out = np.empty((n_steps, 5))
         first = self.n_steps + 1
         _kernel()(
-            self.rail_rows.arrays, self.sleeper_rows.arrays, self._buf, self._istate, self._fstate,
+            self.rail_rows.arrays, self.sleeper_rows.arrays, *self._decimation, self._buf,
+            self._istate, self._fstate,
             self._params, self.dt, np.ascontiguousarray(zr), np.ascontiguousarray(p0),
             np.ascontiguousarray(zw), out,
         )  # fmt: skip

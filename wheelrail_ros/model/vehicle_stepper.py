@@ -44,7 +44,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from ._vehicle_inputs import lead_trajectory, step_inputs
+from ._decimation import restored_rings, source_rings
+from ._vehicle_inputs import lead_trajectory, per_wheel, step_inputs
 from ._vehicle_kernel import _advance_vehicle, kernel_work
 from .coupled_contact import N_PARAMS, SourceLaw, _contact_params
 from .excitation import Excitation
@@ -57,6 +58,7 @@ from .stepper import (
     _F_V,
     _F_W,
     _F_Z,
+    _I_HEAD,
     _I_STEP,
     _O_ITER,
     _O_P,
@@ -101,15 +103,9 @@ class VehicleStepperState:
     fstate: Real
     positions: Real | None = None
     speed: float = math.nan
-
-
-def _per_wheel(name: str, value: object, n: int) -> list:
-    if isinstance(value, (Wheel, Contact, str)) or value is None:
-        return [value] * n
-    items = list(value)  # type: ignore[call-overload]
-    if len(items) != n:
-        raise ValueError(f"{name}: {len(items)} given for {n} wheels")
-    return items
+    # "decimated" rows: the sources' filtered-force rings and their heads.
+    rings: Real | None = None
+    ring_heads: npt.NDArray[np.int64] | None = None
 
 
 class VehicleStepper:
@@ -149,10 +145,9 @@ class VehicleStepper:
         within 0.003 N in 100 kN, ``docs/multi_wheel.md``). A provider has its own.
     tail_float32_after : float
         With ``"mixed"``: the lag (s) from which a wheel's own weights are float32.
-    weights : {"shaped16", "exact", "mixed"}, optional
-        With a :class:`VehicleGreen`: the representation of the weights
-        (:mod:`._history`); default ``"mixed"`` for ``precision="mixed"``, else the
-        one-wheel Stepper's default (:func:`~._weights.default_weights` of dt).
+    weights : {"shaped16", "decimated", "exact", "mixed"}, optional
+        With a :class:`VehicleGreen`: the representation (:mod:`._history`); default
+        ``"mixed"`` for ``precision="mixed"``, else :class:`~.green_rows.PeriodicRows`'.
     speed : float, optional
         The speed at t = 0 (and before it, for the preloaded history), m/s; with
         a provider that serves a range of speeds (default: the lowest). A
@@ -229,8 +224,8 @@ class VehicleStepper:
         for q, law in enumerate(self.laws):
             self._params[n + q] = law.params()
         self._work = kernel_work(u, self.rows.lo, self.rows.hi)
-        self.wheels: list[Wheel] = _per_wheel("wheels", wheels, n)
-        self.contacts: list[Contact] = _per_wheel("contacts", contacts, n)
+        self.wheels: list[Wheel] = per_wheel("wheels", wheels, n)
+        self.contacts: list[Contact] = per_wheel("contacts", contacts, n)
         self.set_parameters(self.wheels, self.contacts)
         self.initial = initial
         self.reset(initial)
@@ -253,8 +248,8 @@ class VehicleStepper:
         The linear law's reference point moves with each wheel's static load.
         """
         n = self.n_wheels
-        new_wheels = self.wheels if wheels is None else _per_wheel("wheels", wheels, n)
-        new_contacts = self.contacts if contacts is None else _per_wheel("contacts", contacts, n)
+        new_wheels = self.wheels if wheels is None else per_wheel("wheels", wheels, n)
+        new_contacts = self.contacts if contacts is None else per_wheel("contacts", contacts, n)
         params = np.array(
             [
                 _contact_params(c, w.static_load, self.contact_law, w.mass, self.coupling)
@@ -321,7 +316,14 @@ class VehicleStepper:
                 self._fstate[i, _F_Z] = w0 + self.hertz_deflection(i, p0[i]) + zr[i]
                 # The wheel follows the static deflection line along the bay.
                 self._fstate[i, _F_V] = (float(nxt[i] @ loads) - w0) / self.dt
+        self._fill_rings()
         self.initial = initial
+
+    def _fill_rings(self, state: VehicleStepperState | None = None) -> None:
+        """Set the filtered-force rings (``"decimated"``): a saved state's, else rebuilt."""
+        head, u = int(self._istate[_I_HEAD]), self.n_unknowns
+        self._decimation = restored_rings(state, getattr(self, "_decimation", None)) or (
+            source_rings(self._static, self._buf, u, head, self.n_steps))  # fmt: skip
 
     # -- state ---------------------------------------------------------------------------
     @property
@@ -386,9 +388,9 @@ class VehicleStepper:
 
     def save_state(self) -> VehicleStepperState:
         """Return a copy of the whole state; :meth:`restore_state` brings it back."""
-        return VehicleStepperState(
-            self._buf.copy(), self._istate.copy(), self._fstate.copy(), self._xs.copy(), self._v
-        )
+        rings = (a.copy() for a in self._decimation[2:])
+        return VehicleStepperState(self._buf.copy(), self._istate.copy(), self._fstate.copy(),
+                                   self._xs.copy(), self._v, *rings)  # fmt: skip
 
     def restore_state(self, state: VehicleStepperState) -> None:
         """Return to a state from :meth:`save_state`."""
@@ -400,6 +402,7 @@ class VehicleStepper:
         if state.positions is not None:
             self._xs[:] = state.positions
             self._v = state.speed
+        self._fill_rings(state)
 
     # -- stepping ------------------------------------------------------------------------
     def trajectory(
@@ -469,7 +472,7 @@ class VehicleStepper:
             xs = np.concatenate([self._xs, lead[lo:hi]])
             t_row, t_coef, d64 = r.terms(xs, self.n_steps + 1)
             _advance_vehicle(
-                *self._static.arrays, d64, t_row, t_coef, r.lo, r.hi, self._buf,
+                *self._static.arrays, *self._decimation, d64, t_row, t_coef, r.lo, r.hi, self._buf,
                 self._istate, self._fstate, self._params, n, self.dt,
                 np.ascontiguousarray(zr[lo:hi]), np.ascontiguousarray(p0[lo:hi]),
                 np.ascontiguousarray(zw[lo:hi]), out[lo:hi], *self._work,
