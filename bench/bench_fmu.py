@@ -106,6 +106,8 @@ def main() -> None:
     ap.add_argument("--duration", type=float, default=1.0, help="simulated time, s (1)")
     ap.add_argument("--step", type=float, default=1e-3, help="communication step, s (1e-3)")
     ap.add_argument("--repeat", type=int, default=5, help="best of N (timings are noisy)")
+    ap.add_argument("--precisions", default="float64,mixed,shaped16,decimated",
+                    help="the FMU builds to time, comma-separated (float64 always runs)")
     args = ap.parse_args()
 
     from wheelrail_ros.fmi.build import build_fmu
@@ -116,34 +118,28 @@ def main() -> None:
     n_sub = round(args.duration / dt)
     print(f"matrix {n_g} x {n_t} (V = {green.settings.speed:g} m/s, dt = {dt:g} s), "
           f"{args.duration:g} s simulated = {n_sub} sub-steps, doStep {args.step:g} s")  # fmt: skip
+    precisions = ["float64"] + [p for p in args.precisions.split(",") if p and p != "float64"]
+    times, forces = {}, {}
     with tempfile.TemporaryDirectory() as tmp:
-        start = time.perf_counter()
-        fmu = build_fmu(green, Path(tmp) / "WheelRailTrack.fmu", precision="float64")
-        print(f"build_fmu: {time.perf_counter() - start:.1f} s, {fmu.stat().st_size / 1e6:.1f} MB")
-        fmu = build_fmu(green, Path(tmp) / "exact.fmu", precision="float64")
-        t_fmu, f_fmu = bench_fmu(fmu, args.duration, args.step, args.repeat)
-        mixed = build_fmu(green, Path(tmp) / "mixed.fmu", precision="mixed")
-        t_mixed, f_mixed = bench_fmu(mixed, args.duration, args.step, args.repeat)
-        shaped = build_fmu(green, Path(tmp) / "shaped16.fmu", precision="shaped16")
-        t_shaped, f_shaped = bench_fmu(shaped, args.duration, args.step, args.repeat)
+        for precision in precisions:
+            start = time.perf_counter()
+            fmu = build_fmu(green, Path(tmp) / f"{precision}.fmu", precision=precision)
+            print(f"build_fmu {precision}: {time.perf_counter() - start:.1f} s, "
+                  f"{fmu.stat().st_size / 1e6:.1f} MB")  # fmt: skip
+            times[precision], forces[precision] = bench_fmu(fmu, args.duration, args.step,
+                                                            args.repeat)  # fmt: skip
     t_cosim, t_batch, f_py = bench_python(green, args.duration, args.step, args.repeat)
-    rel = np.max(np.abs(f_fmu - f_py)) / np.max(np.abs(f_py))
-    bandwidth = n_sub * n_t * 8 / t_fmu["raw"] / 1e9
-    for label, t in (("FMU via fmpy, doStep 1 ms", t_fmu["fmpy"]),
-                     ("FMU via raw ctypes, doStep 1 ms", t_fmu["raw"]),
-                     ("mixed-precision FMU via fmpy", t_mixed["fmpy"]),
-                     ("mixed-precision FMU via raw ctypes", t_mixed["raw"]),
-                     ("shaped16 FMU via fmpy", t_shaped["fmpy"]),
-                     ("shaped16 FMU via raw ctypes", t_shaped["raw"]),
-                     ("Python stepper, advance per 1 ms", t_cosim),
-                     ("Python stepper, one advance call", t_batch)):  # fmt: skip
+    rows = [(f"{p} FMU via {how}", times[p][how]) for p in precisions for how in ("fmpy", "raw")]
+    rows += [("Python stepper, advance per 1 ms", t_cosim),
+             ("Python stepper, one advance call", t_batch)]  # fmt: skip
+    for label, t in rows:
         print(f"{label:36s} {t:7.3f} s  {n_sub / t:10.0f} steps/s  "
               f"{args.duration / t:6.1f} x real time")  # fmt: skip
-    print(f"FMU matrix stream {bandwidth:.1f} GB/s; FMU vs Python force: max rel. diff {rel:.2e}")
-    mixed_rel = np.max(np.abs(f_mixed - f_py)) / np.max(np.abs(f_py))
-    print(f"mixed-precision FMU vs exact Python force: max rel. diff {mixed_rel:.2e}")
-    shaped_rel = np.max(np.abs(f_shaped - f_py)) / np.max(np.abs(f_py))
-    print(f"shaped16 FMU vs exact Python force: max rel. diff {shaped_rel:.2e}")
+    bandwidth = n_sub * n_t * 8 / times["float64"]["raw"] / 1e9
+    print(f"float64 FMU matrix stream {bandwidth:.1f} GB/s")
+    for p in precisions:
+        rel = np.max(np.abs(forces[p] - f_py)) / np.max(np.abs(f_py))
+        print(f"{p} FMU vs exact Python force: max rel. diff {rel:.2e}")
 
 
 if __name__ == "__main__":

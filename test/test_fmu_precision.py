@@ -100,25 +100,37 @@ def test_round_tail_rounds_only_the_far_lags(green):
 
 
 def test_build_refuses_an_unknown_precision(green, tmp_path):
-    with pytest.raises(ValueError, match="precision must be one of float64, mixed, shaped16"):
+    with pytest.raises(ValueError, match="precision must be one of float64, mixed, shaped16, "
+                                         "decimated"):  # fmt: skip
         build_fmu(green, tmp_path / "x.fmu", precision="half")
 
 
-def test_default_fmu_holds_the_default_weights_of_its_dt(tmp_path):
-    """build_fmu(precision=None) takes Stepper's default for the matrix's dt (shaped16 at 25 us)."""
+def test_build_refuses_decimated_where_it_does_not_apply(green, tmp_path):
+    """fmax 2000 Hz at dt = 0.1 ms: D = floor(1 / (3.4 fmax dt)) = 1, no coarser grid."""
+    with pytest.raises(ValueError, match='weights="decimated" needs a step'):
+        build_fmu(green, tmp_path / "x.fmu", precision="decimated")
+    assert not (tmp_path / "x.fmu").exists()
+
+
+@pytest.mark.parametrize(("changes", "expected"), [
+    ({"dt": 25e-6, "memory": 0.01}, "shaped16"),  # 401 lags: too few for decimated
+    ({"fmax_hz": 1000.0}, "decimated"),  # D = 2
+])  # fmt: skip
+def test_default_fmu_holds_the_default_weights(tmp_path, changes, expected):
+    """build_fmu(precision=None) holds Stepper's default rows for the matrix (default_weights)."""
     import dataclasses
     import zipfile
 
     from wheelrail_ros.fmi.track_resource import read_resource
 
-    settings = dataclasses.replace(CHEAP, dt=25e-6, memory=0.01)  # 401 lags > 128 + 2
-    green = compute_green_matrix(MODEL.track, settings)
+    green = compute_green_matrix(MODEL.track, dataclasses.replace(CHEAP, **changes))
     path = build_fmu(green, tmp_path / "default.fmu")
     with zipfile.ZipFile(path) as zf:
         _, rows = read_resource(zf.read("resources/green.bin"))
     stepper = Stepper(green, MODEL.wheel, MODEL.contact, sleeper=True)
-    assert stepper.rail_rows.body.shape[1] > 0  # int16 rows: shaped16 at this dt
+    assert stepper.rail_rows.representation == expected
     for stack, want in zip(rows.stacks, (stepper.rail_rows, stepper.sleeper_rows), strict=True):
-        for name in ("head", "body", "scale", "tail", "last", "split"):
+        for name in ("head", "body", "scale", "tail", "last", "split", "kernel"):
             got = getattr(stack, name)
             np.testing.assert_array_equal(got, np.broadcast_to(getattr(want, name), got.shape))
+        assert (stack.decimation, stack.first) == (want.decimation, want.first)

@@ -11,6 +11,7 @@ allowed 1e-9 of each output's scale.
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -103,6 +104,19 @@ def test_braking_equals_the_stepper(fmu, rows, preloaded):
     version, _, unzipdir = fmu
     force = run_both(version, unzipdir, rows, preloaded=preloaded, sub=3)
     assert np.ptp(force) > 1e3  # the irregularity and the braking move the force
+
+
+def test_decimated_rows_equal_the_stepper(cache, workdir):
+    """SpeedRows(weights="decimated"): per lag block, the coefficients whose kernel is centred
+    in it (a band of 1000 Hz at dt = 0.1 ms: D = 2)."""
+    low = dataclasses.replace(CHEAP, fmax_hz=1000.0)
+    rows = speed_simulation.speed_rows(TRACK, low, (0.0,), RANGE, cache_dir=cache,
+                                       weights="decimated")  # fmt: skip
+    assert rows.weights.decimation == 2
+    path = _build(rows, workdir / "decimated.fmu")
+    unzipdir = Path(extract(path, unzipdir=workdir / "decimated"))
+    for preloaded in (True, False):
+        run_both(2, unzipdir, rows, preloaded=preloaded, sub=3)
 
 
 def test_one_dt_per_step(fmu, rows):

@@ -10,6 +10,7 @@ are compiled with ``-Werror`` on top of ``-std=c11 -pedantic -Wall -Wextra``.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from pathlib import Path
 
@@ -233,6 +234,20 @@ def test_shaped16_equals_the_stepper(bogie, workdir):
     path = _strict_build(bogie, workdir / "shaped16.fmu", precision="shaped16")
     unzipdir = Path(extract(path, unzipdir=workdir / "shaped16"))
     run_both(2, unzipdir, bogie, coupling="wheel", initial="preloaded", weights="shaped16")
+
+
+def test_decimated_equals_the_stepper(tmp_path_factory, workdir):
+    """VehicleStepper(weights="decimated"): float32 coefficients every D = 2 steps against
+    each source's filtered force (a band of 1000 Hz at dt = 0.1 ms)."""
+    low = dataclasses.replace(CHEAP, fmax_hz=1000.0)
+    green = compute_green_matrix(parameters.preset("uic60").track, low)
+    vehicle = compute_vehicle_green(green, OFFSETS, cache_dir=tmp_path_factory.mktemp("low"))
+    path = _strict_build(vehicle, workdir / "decimated.fmu", precision="decimated")
+    unzipdir = Path(extract(path, unzipdir=workdir / "decimated"))
+    for coupling, initial in (("wheel", "preloaded"), ("displacement", "rest")):
+        res = run_both(2, unzipdir, vehicle, coupling=coupling, initial=initial,
+                       weights="decimated")  # fmt: skip
+        assert res["force"][:, 0].min() == 0.0  # the dip lifts the leading wheel
 
 
 def test_build_refusals(bogie, tmp_path):

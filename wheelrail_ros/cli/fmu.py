@@ -124,12 +124,14 @@ def _configure(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--precision",
-        choices=("float64", "mixed", "shaped16"),
+        choices=("float64", "mixed", "shaped16", "decimated"),
         default=None,
         help="how the weight rows are held, as the Python stepper's weights=: float64 (exact), "
         "mixed (lags from 10 ms on in float32, Stepper(tail_float32_after=0.01); "
         "with --wheels VehicleStepper(precision='mixed')) or shaped16 (int16 with error "
-        "feedback beyond 3.2 ms, Stepper(weights='shaped16')). Default: the Python "
+        "feedback beyond 3.2 ms, Stepper(weights='shaped16')) or decimated (float32 "
+        "coefficients on a coarser grid against the filtered force, Stepper(weights="
+        "'decimated'); one wheel at one speed). Default: the Python "
         "stepper's own default (Stepper, VehicleStepper; with --speed-range speed_rows')",
     )
     p.add_argument(
@@ -260,6 +262,7 @@ def _run_fmu(args: argparse.Namespace) -> int:
     wheels = args.wheels or (0.0,)
     if len(wheels) > 1:
         matrix = _vehicle_matrix(args, matrix, wheels)
+    precision = args.precision or fmu_build.default_precision(matrix)
     out = fmu_build.build_fmu(
         matrix,
         output,
@@ -278,8 +281,8 @@ def _run_fmu(args: argparse.Namespace) -> int:
     print(
         f"FMU (FMI {args.fmi_version}.0 co-simulation) written: {out}, "
         f"{file_size_mb(out):.1f} MB, matrix {n_g} x {n_t}{layout}, V = {s.speed:g} m/s, "
-        f"dt = {s.dt:g} s, {args.coupling or 'wheel'} coupling, {args.initial} start, "
-        f"{args.contact} contact, {time.perf_counter() - start:.1f} s"
+        f"dt = {s.dt:g} s, {precision} weights, {args.coupling or 'wheel'} coupling, "
+        f"{args.initial} start, {args.contact} contact, {time.perf_counter() - start:.1f} s"
     )
     sys.stdout.flush()
     return 0
@@ -309,15 +312,14 @@ def _run_speed(args: argparse.Namespace, model: Any, output: Path, start: float)
     estimate = 8.0 * speeds.size * (2 * len(offsets) - 1) * sr.DEFAULT_ROWS_PER_BAY * n_lags
     what = f"{speeds.size} speeds x {2 * len(offsets) - 1} offsets of Green matrices"
     check_memory(f"--speed-step {step:g}", estimate, what)
-    if args.precision is None:  # what the FMU's C holds for a varying speed (not "decimated")
-        weights = "mixed"
-    else:
-        weights = {"float64": "exact"}.get(args.precision, args.precision)
-    precision = weights
+    # None: the varying-speed stepper's own default representation (SpeedRows')
+    weights = None if args.precision is None else {"float64": "exact"}.get(args.precision,
+                                                                           args.precision)
     with progress_bar(args.quiet, "green table") as progress:
         rows = speed_simulation.speed_rows(model.track, settings, offsets, (lo, hi),
                                            speed_step=step, weights=weights,
                                            progress=progress)  # fmt: skip
+    precision = fmu_build.default_precision(rows)
     out = fmu_build.build_fmu(
         rows, output, wheel=model.wheel, contact=model.contact, profile=args.profile,
         fmi_version=args.fmi_version, coupling=args.coupling or "wheel", initial=args.initial,

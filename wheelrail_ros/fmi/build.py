@@ -6,29 +6,14 @@ interface ``fmu/src/model.h``) and one model file per FMU (``fmu/track/model.c``
 of :mod:`wheelrail_ros.model.stepper`; ``fmu/vehicle/model.c``, the quarter vehicle of
 :mod:`wheelrail_ros.model.vehicle`), each with its ``config.h.in`` and model description
 templates. The models have no FMI types in them. The sources are compiled here with
-the platform C compiler against the FMI headers that fmpy ships. The track's Green
-matrix goes into ``resources/green.bin``::
-
-    offset  type           field
-    0       char[4]        magic "WRGM"
-    4       uint32         format version (2)
-    8       uint32         N_g, rows (contact positions in one sleeper bay)
-    12      uint32         N_t, columns (lags 0 .. T)
-    16      float64        speed V, m/s
-    24      float64        dt, s
-    32      float64        sleeper spacing d, m
-    40      char[64]       parameter hash (ASCII hex SHA-256)
-    104     uint32         CRC-32 (zlib's) of bytes 0-103 and of all the data after 112
-    108     uint32         0
-    112     float64[N_g N_t]  rail matrix, row-major, m/(N s)
-    ...     float64[N_g N_t]  sleeper matrix, row-major, m/(N s)
-
-all little-endian. The parameter hash covers the matrix (its track and
-settings hash and its content), the wheel/contact defaults and the profile;
-the GUID is made from it and compiled into the binary with the defaults
-(``config.h``), and the binary refuses a resource with another hash. It checks
-the CRC-32 when it loads the file (once per process: instances of one FMU that open
-the same file share its weights, read-only) and refuses a damaged file by name.
+the platform C compiler against the FMI headers that fmpy ships. The track's weight
+rows, in the Python stepper's own representation, go into ``resources/green.bin``
+(:mod:`.track_resource`; the layout is in ``docs/fmu.md``) with a parameter hash that
+covers them, the wheel/contact defaults, the profile and the configuration; the GUID
+is made from it and compiled into the binary with the defaults (``config.h``), and the
+binary refuses a resource with another hash. It checks the CRC-32 when it loads the
+file (once per process: instances of one FMU that open the same file share its
+weights, read-only) and refuses a damaged file by name.
 """
 
 from __future__ import annotations
@@ -76,8 +61,9 @@ MAX_DISPLACEMENT = 0.05  # m, |z_w|
 MAX_CONTACT_FORCE = 1e7  # N, the vehicle's input
 MAX_WHEEL_VELOCITY = 10.0  # m/s, the vehicle's input
 FMI_VERSIONS = (2, 3)
-PRECISIONS = ("float64", "mixed", "shaped16")
-_WEIGHTS = {"float64": "exact", "mixed": "mixed", "shaped16": "shaped16"}  # Stepper(weights=)
+PRECISIONS = ("float64", "mixed", "shaped16", "decimated")
+_WEIGHTS = {"float64": "exact", "mixed": "mixed", "shaped16": "shaped16",
+            "decimated": "decimated"}  # Stepper(weights=)  # fmt: skip
 MIXED_TAIL_AFTER_S = 0.01  # lags from 10 ms on are stored as float32 with precision="mixed"
 VEHICLE_MODEL_IDENTIFIER = "QuarterVehicle"
 VEHICLE_COUPLINGS = {"displacement": 0, "wheel": 1}
@@ -241,14 +227,17 @@ def build_fmu(
         ``sources/buildDescription.xml``; FMI 3.0 has no input derivatives, so the
         inputs are held over a communication step). The same model, variables and
         results.
-    precision : {"float64", "mixed", "shaped16"}
+    precision : {"float64", "mixed", "shaped16", "decimated"}
         How the weight rows are held, as the Python stepper's ``weights``
         (``model/_history.py``): ``"float64"`` every weight a double (``"exact"``);
         ``"mixed"`` lags up to 10 ms in float64, the far tail in float32
         (:data:`MIXED_TAIL_AFTER_S`; ``Stepper(..., tail_float32_after=0.01)``, or
         ``VehicleStepper(precision="mixed")`` for several wheels); ``"shaped16"`` the
         head below 3.2 ms and the last two lags in float64, the rest int16 times a
-        power of two with second-order error feedback (``Stepper(weights="shaped16")``).
+        power of two with second-order error feedback (``Stepper(weights="shaped16")``);
+        ``"decimated"`` the lags beyond the head as float32 coefficients on a grid D steps
+        apart against the force filtered by a fixed kernel (``Stepper(weights=
+        "decimated")``; one wheel at one speed).
         The FMU's resource holds the stepper's own weight rows, so the two stay equal.
         ``None`` (default): what the Python stepper uses by default (``Stepper``'s
         ``weights``; ``VehicleStepper``: float64). A varying-speed provider brings its
@@ -279,9 +268,7 @@ def build_fmu(
     """
     if isinstance(fmi_version, bool) or fmi_version not in FMI_VERSIONS:
         raise ValueError(f"fmi_version must be 2 or 3, got {fmi_version!r}")
-    if precision is None:  # the Python stepper's own default representation
-        precision = _default_precision(green_path_or_matrix)
-    if precision not in PRECISIONS:
+    if precision is not None and precision not in PRECISIONS:
         raise ValueError(f"precision must be one of {', '.join(PRECISIONS)}, got {precision!r}")
     for name, value, choices in (("coupling", coupling, COUPLINGS),
                                  ("initial", initial, INITIAL_STATES),
@@ -294,6 +281,8 @@ def build_fmu(
         green = green_path_or_matrix
     else:
         green = load_green_matrix(green_path_or_matrix)  # GreenMatrixFileError is a ValueError
+    if precision is None:  # the Python stepper's own default representation
+        precision = default_precision(green)
     if isinstance(green, GreenMatrix):
         tail = MIXED_TAIL_AFTER_S if precision == "mixed" else None
         rows = single_wheel_rows(green, _WEIGHTS[precision], tail)
@@ -401,18 +390,22 @@ def build_fmu(
     return output
 
 
-def _default_precision(source: object) -> str:
-    """Return the representation the Python stepper for ``source`` uses by default."""
+def default_precision(source: object) -> str:
+    """Return the precision the Python stepper for ``source`` uses by default.
+
+    ``source``: a :class:`GreenMatrix` or a :class:`VehicleGreen` (``Stepper``'s and
+    ``PeriodicRows``' ``default_weights(dt, fmax_hz, n_lags)``: ``"decimated"`` where the
+    step oversamples the band) or a varying-speed provider (its own rows).
+    """
     from ..model._weights import default_weights
 
     names = {v: k for k, v in _WEIGHTS.items()}
     if hasattr(source, "speeds"):  # a provider brings its own rows
         rows = getattr(source, "weights", None)
         return names.get(getattr(rows, "representation", "exact"), "float64")
-    settings = getattr(source, "settings", None)
-    if settings is None:  # a file: its header (mapped, not read)
-        settings = load_green_matrix(source).settings
-    return names[default_weights(settings.dt)]  # Stepper's and PeriodicRows' default
+    s = source.settings  # type: ignore[attr-defined]
+    shape = source.shape if isinstance(source, VehicleGreen) else source.rail.shape  # type: ignore[attr-defined]
+    return names[default_weights(s.dt, s.fmax_hz, shape[1])]  # Stepper's and PeriodicRows'
 
 
 def _per_wheel(name: str, value: object, kind: type, n: int) -> list:
