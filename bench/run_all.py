@@ -130,7 +130,8 @@ def _bogie_rows(track, s) -> None:  # noqa: ANN001
     fixed = seconds(vg.cached_vehicle_green(track, short, (0.0, 2.5))[0])[1] / n
     bogie, _ = vg.cached_vehicle_green(track, s, (0.0, 2.5))
     for label, kw in (("exact weights (the path before)", {"weights": "exact"}),
-                      ("weights 'shaped16'", {"weights": "shaped16"})):  # fmt: skip
+                      ("weights 'shaped16'", {"weights": "shaped16"}),
+                      ("weights 'decimated' (the default)", {"weights": "decimated"})):  # fmt: skip
         wall, cpu, st = seconds(bogie, **kw)
         rows = st.rows.weights
         nbytes = sum(rows.row_bytes(q * bogie.shape[0]) for q in range(len(bogie.matrices)))
@@ -141,7 +142,7 @@ def _bogie_rows(track, s) -> None:  # noqa: ANN001
              f"CPU: {_miss(rt, 8.0, 'ge')}; {nbytes / 1024:.1f} KiB of weights per step from "
              f"{rows.nbytes / 1e6:.0f} MB (4 matrices), {rate:.1f} GB/s; fixed cost "
              f"{fixed * 1e6:.2f} us per step (coupled solve, state; 8 lags); 8x needs "
-             f"{s.dt / 8.0 * 1e6:.2f} us per step: bound by memory bandwidth")  # fmt: skip
+             f"{s.dt / 8.0 * 1e6:.2f} us per step")  # fmt: skip
 
 
 def _speed_rows(track, s) -> None:  # noqa: ANN001
@@ -157,7 +158,9 @@ def _speed_rows(track, s) -> None:  # noqa: ANN001
     n = 8000
     t = (1 + np.arange(2 * n)) * s.dt
     x = 30.0 * t - t**2
-    for weights in ("mixed", "shaped16"):
+    green, _ = gm.cached_green_matrix(track, s)  # the constant-speed default, one wheel
+    constant = stepper.Stepper(green, model.wheel, model.contact).rail_rows
+    for weights in ("decimated", "mixed", "shaped16"):
         rows = sr.SpeedRows(table, (0.0,), sr.speed_grid(20.0, 30.0, 2.0), weights=weights)
         wall = cpu = float("inf")
         for _ in range(3):
@@ -172,8 +175,10 @@ def _speed_rows(track, s) -> None:  # noqa: ANN001
         _row(f"varying speed, one wheel braking 30 -> 26 m/s, speed rows '{weights}'", ">= 10x",
              f"{n * s.dt / wall:.1f}x real time wall, {rt:.1f}x CPU",
              f"CPU: {_miss(rt, 10.0, 'ge')}; 20 interpolation terms per step (4 rows x 5 lag "
-             f"blocks, {4 * s.memory / s.dt:.0f} weights), {rows.nbytes / 1e6:.0f} MB of "
-             "weights for 20-30 m/s")  # fmt: skip
+             f"blocks), {rows.nbytes / 1e6:.1f} MB of weights for 20-30 m/s: "
+             f"{rows.nbytes / constant.nbytes:.2f}x the constant-speed default "
+             f"('{constant.representation}', {constant.nbytes / 1e6:.1f} MB), target <= 2x"
+             )  # fmt: skip
 
 
 def _own_matrix_rows(args, track, s, wheelrail: str, cache: Path) -> None:  # noqa: ANN001
@@ -334,6 +339,7 @@ def main() -> int:
     exact: dict[str, np.ndarray] = {}
     rates: list[float] = []
     for label, kw in (("exact weights (the path before)", {"weights": "exact"}),
+                      ("decimated (the default: float32 every 4 steps)", {"weights": "decimated"}),
                       ("shaped16 (16-bit, error feedback)", {"weights": "shaped16"}),
                       ("float32 from lag 1", {"tail_float32_after": s.dt})):  # fmt: skip
         st = stepper.Stepper(green, model.wheel, model.contact, initial="preloaded", **kw)

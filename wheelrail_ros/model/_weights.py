@@ -33,7 +33,7 @@ def default_weights(dt: float, fmax_hz: float | None = None, n_lags: int | None 
 
     Given the band ``fmax_hz`` and the row length ``n_lags`` (a stepper that sums
     ``"decimated"`` rows: the one-wheel :class:`~.stepper.Stepper`), ``"decimated"``
-    wherever it applies (:mod:`._decimation`: dt <= 1 / (6.8 fmax), 102 us at the
+    wherever it applies (:mod:`._decimation`: dt <= 1 / (6.8 fmax), 51 us at the
     default band). Otherwise ``"shaped16"`` up to :data:`SHAPED16_MAX_DT`, else
     ``"exact"``. Its rounding error
     grows about as dt squared: the contact force against the exact weights over a

@@ -195,7 +195,7 @@ class Stepper:
     weights : {"decimated", "shaped16", "exact", "mixed"}, optional
         How the convolution weights are held (:mod:`._history`). Default
         :func:`~._weights.default_weights` of dt and the band: ``"decimated"``
-        where the step oversamples the band enough (dt <= 1 / (6.8 fmax): 102 us
+        where the step oversamples the band enough (dt <= 1 / (6.8 fmax): 51 us
         at the default 2872 Hz), else ``"shaped16"`` up to dt = 40 us, else
         ``"exact"``. ``"decimated"`` (:mod:`._decimation`): the lags below 3.2 ms
         and the last few in float64, the others interpolated from float32
