@@ -11,7 +11,10 @@ wheel off) and once through OSP libcosim.
 from __future__ import annotations
 
 import dataclasses
+import shutil
+import struct
 import zipfile
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -130,6 +133,25 @@ def test_restored_state_rebuilds_the_filtered_forces(built):
     s.time = t
     np.testing.assert_array_equal(_steps(s, range(217, N)), first)
     s.close()
+
+
+@pytest.mark.parametrize(("field", "value"), [(6, 3), (6, 1), (7, 0), (5, 0)],
+                         ids=["D3", "D1", "first0", "no-kernel"])  # fmt: skip
+def test_inconsistent_decimated_dimensions_are_refused(built, tmp_path, capfd, field, value):
+    """A resource (CRC intact) whose decimation, first coefficient or kernel width does
+    not fit its rows is refused by name at instantiation."""
+    raw = bytearray((built[1] / "resources" / "green.bin").read_bytes())
+    (n,) = struct.unpack_from("<I", raw, 108)
+    _, _, n_slots, n_speeds, n_blocks, _ = struct.unpack_from("<6I", raw, 112)
+    at = 136 + 8 * n + 16 * n * n + 16 * n_slots + 8 * n_blocks + 8 * n_speeds  # rail dims
+    assert struct.unpack_from("<8I", raw, at)[5:] == (32, 2, 1)  # L, D, first
+    struct.pack_into("<I", raw, at + 4 * field, value)
+    struct.pack_into("<I", raw, 104, zlib.crc32(raw[108:], zlib.crc32(raw[:104])))
+    shutil.copytree(built[1], tmp_path / "u")
+    (tmp_path / "u" / "resources" / "green.bin").write_bytes(raw)
+    with pytest.raises(Exception, match="instantiate"):
+        FMUSlave(2, tmp_path / "u", "bad")
+    assert "green.bin: invalid weight-row dimensions" in capfd.readouterr().out
 
 
 def test_libcosim_runs_the_decimated_fmu(green, tmp_path):
