@@ -11,6 +11,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+from _speed_helpers import braking_errors
 
 from wheelrail_ros.model import _decimation as dec
 from wheelrail_ros.model import _history as hist
@@ -211,24 +212,12 @@ def test_speed_rows_at_constant_speed_are_the_stepper(band, band_table, model):
 
 @pytest.mark.parametrize("offsets", [(0.0,), (0.0, 2.5)])
 def test_speed_rows_braking_agree_with_the_exact_route(band_table, model, offsets):
-    # Braking at 10 m/s^2 from 30 m/s over a 27 mm corrugation (~1.1 kHz): the lag blocks
-    # of "decimated" rows split at coefficients (kernels centred in a block), not at lags.
-    n = 600
-    t = (1 + np.arange(n)) * BAND.dt
-    x = 30.0 * t - 5.0 * t**2
-    corr = ex.Sine(wavelength=0.027, amplitude=12e-6)
-
-    def run(rows):
-        s = vs.VehicleStepper(rows, model.wheel, model.contact, initial="preloaded", speed=30.0)
-        return s.advance(position=x, excitation=corr)["force"]
-
-    ref = run(sr.ExactRows(band_table, offsets, (25.0, 30.0)))
-    tail = slice(n // 3, None)
-    dyn = ref[tail].std(axis=0)
+    # The hard braking case (test_variable_speed.py): the lag blocks of "decimated" rows
+    # split at coefficients (kernels centred in a block), not at lags.
+    dyn, err = braking_errors(model, band_table, offsets, {
+        w: lambda w=w: sr.SpeedRows(band_table, offsets, sr.speed_grid(25.0, 30.0, 2.0), weights=w)
+        for w in ("exact", "decimated")
+    })  # fmt: skip
     assert np.all(dyn > 2e3)
-    err = {}
-    for weights in ("exact", "decimated"):
-        rows = sr.SpeedRows(band_table, offsets, sr.speed_grid(25.0, 30.0, 2.0), weights=weights)
-        err[weights] = (run(rows) - ref)[tail].std(axis=0) / dyn
     assert np.all(err["decimated"] < 2e-3), err
     assert np.all(np.abs(err["decimated"] - err["exact"]) < 2e-4), err

@@ -470,16 +470,20 @@ def test_kernel_compiled_ahead_equals_jit_and_needs_no_numba(cheap, model, tmp_p
     path, _ = _aot.build(tmp_path)
     module = _aot.load(tmp_path)
     assert module is not None and path.is_file()
-    s = make(cheap, model, initial="preloaded", weights="shaped16", sleeper=True)
     n = 900
-    zr = flat(1.5e-3, length=0.12)(s.positions(n))
-    outs = []
-    for run in (_advance, lambda rail, sleeper, *rest: module.advance(*rail, *sleeper, *rest)):
-        s.reset()
-        out = np.empty((n, 5))
-        run(s.rail_rows.arrays, s.sleeper_rows.arrays, *s._decimation, s._buf, s._istate,
-            s._fstate, s._params, s.dt, zr, np.full(n, P0), np.zeros(n), out)  # fmt: skip
-        outs.append(out)
+
+    def both(s):  # noqa: ANN001, ANN202 - the JIT and the compiled-ahead step loops
+        zr = flat(1.5e-3, length=0.12)(s.positions(n))
+        outs = []
+        for run in (_advance, lambda rail, sleeper, *rest: module.advance(*rail, *sleeper, *rest)):
+            s.reset()
+            out = np.empty((n, 5))
+            run(s.rail_rows.arrays, s.sleeper_rows.arrays, *s._decimation, s._buf, s._istate,
+                s._fstate, s._params, s.dt, zr, np.full(n, P0), np.zeros(n), out)  # fmt: skip
+            outs.append(out)
+        return outs
+
+    outs = both(make(cheap, model, initial="preloaded", weights="shaped16", sleeper=True))
     assert outs[0][:, 0].min() == 0.0  # the flat lifts the wheel off
     assert np.array_equal(outs[0], outs[1], equal_nan=True)  # the same source, bit for bit
     # "decimated" rows (a band the step oversamples): the fit and the steps, bit for bit.
@@ -494,13 +498,7 @@ def test_kernel_compiled_ahead_equals_jit_and_needs_no_numba(cheap, model, tmp_p
     assert np.array_equal(last, jit.last)
     s = make(band, model, initial="preloaded", sleeper=True)
     assert s.weights == "decimated"
-    runs = []
-    for run in (_advance, lambda rail, sleeper, *rest: module.advance(*rail, *sleeper, *rest)):
-        s.reset()
-        out = np.empty((n, 5))
-        run(s.rail_rows.arrays, s.sleeper_rows.arrays, *s._decimation, s._buf, s._istate,
-            s._fstate, s._params, s.dt, zr, np.full(n, P0), np.zeros(n), out)  # fmt: skip
-        runs.append(out)
+    runs = both(s)
     assert runs[0][:, 0].min() == 0.0
     assert np.array_equal(runs[0], runs[1], equal_nan=True)
     w = st.convolution_weights(cheap.rail, CHEAP.dt)

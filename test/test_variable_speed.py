@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _speed_helpers import braking_errors
 
 from wheelrail_ros.model import excitation as ex
 from wheelrail_ros.model import green_matrix as gm
@@ -105,23 +106,12 @@ def test_exact_and_quasi_static_routes_agree_on_a_hard_case(model, table, offset
     # Braking at 10 m/s^2 from 30 m/s over a 27 mm corrugation: ~1.1 kHz, the
     # pinned-pinned resonance. The exact rows g(x_n, x_{n-m}, m dt) from the table are the
     # reference; docs/variable_speed.md states the bounds checked here.
-    n = 600
-    t = (1 + np.arange(n)) * CHEAP.dt
-    x = 30.0 * t - 5.0 * t**2
-    corr = ex.Sine(wavelength=0.027, amplitude=12e-6)
-
-    def run(rows):
-        s = vs.VehicleStepper(rows, model.wheel, model.contact, initial="preloaded", speed=30.0)
-        return s.advance(position=x, excitation=corr)["force"]
-
-    ref = run(sr.ExactRows(table, offsets, (25.0, 30.0)))
-    tail = slice(n // 3, None)
-    dyn = ref[tail].std(axis=0)
+    dyn, err = braking_errors(model, table, offsets, {
+        name: lambda blocks=blocks: sr.SpeedRows(table, offsets, sr.speed_grid(25.0, 30.0, 2.0),
+                                                 blocks=blocks)
+        for name, blocks in (("quasi-static", ()), ("blocks", sr.DEFAULT_BLOCKS))
+    })  # fmt: skip
     assert np.all(dyn > 5e3)  # a strongly excited run
-    err = {}
-    for name, blocks in (("quasi-static", ()), ("blocks", sr.DEFAULT_BLOCKS)):
-        rows = sr.SpeedRows(table, offsets, sr.speed_grid(25.0, 30.0, 2.0), blocks=blocks)
-        err[name] = (run(rows) - ref)[tail].std(axis=0) / dyn
     # Measured: one wheel 0.39 % and 0.11 %; two wheels 0.13 % / 0.085 % and 0.12 % / 0.06 %.
     assert np.all(err["blocks"] < 2e-3) and np.all(err["quasi-static"] < 1e-2)
     if len(offsets) == 1:  # the blocks remove most of the quasi-static error a t^2 / 2
