@@ -2,7 +2,8 @@
 
 The default matrix (24 m/s, dt = 25 us, 1000 x 4001): 1 s simulated with doStep of
 1 ms (40 sub-steps), a smooth rail plus a small corrugation input set before every
-step, preloaded start. Each sub-step streams one 32 KB matrix row (memory-bound).
+step, preloaded start, in every FMU precision (``--precisions``). Each sub-step streams
+one weight row: 31 KiB in float64, 8.6 KiB in shaped16, 5.3 KiB in decimated.
 
     PYTHONPATH=. python bench/bench_fmu.py [--green /tmp/gm_default.npz] [--repeat 5]
 
@@ -31,7 +32,8 @@ def _load(path: str | None):
 
 def bench_fmu(fmu_path: Path, t_end: float, h: float, repeat: int):
     """Best wall times of the master loop through fmpy's wrappers and through the raw
-    ctypes entry points (the FMU's own cost, as a C master would see it)."""
+    ctypes entry points (the FMU's cost with a C master's calls), and of one raw
+    ``fmi2DoStep`` over the whole run (the C model alone, no master loop)."""
     from ctypes import c_double, c_uint32, c_void_p
 
     from fmpy import extract, read_model_description
@@ -41,7 +43,7 @@ def bench_fmu(fmu_path: Path, t_end: float, h: float, repeat: int):
     md = read_model_description(unzipdir)
     vr = {v.name: v.valueReference for v in md.modelVariables}
     n = round(t_end / h)
-    best = {"fmpy": np.inf, "raw": np.inf}
+    best = {"fmpy": np.inf, "raw": np.inf, "one": np.inf}
     forces = np.empty(n)
     for _ in range(repeat):
         for mode in best:
@@ -58,7 +60,13 @@ def bench_fmu(fmu_path: Path, t_end: float, h: float, repeat: int):
             lib.fmi2DoStep.argtypes = [c_void_p, c_double, c_double, ctypes_int]
             start = time.perf_counter()
             t = 0.0
-            for k in range(n):
+            if mode == "one":
+                if lib.fmi2DoStep(comp, 0.0, n * h, 1) != 0:
+                    raise RuntimeError("doStep failed")
+                n_loop = 0
+            else:
+                n_loop = n
+            for k in range(n_loop):
                 u = 20e-6 * np.sin(2 * np.pi * 200.0 * t)
                 if mode == "fmpy":
                     fmu.setReal(zr, [u])
@@ -78,7 +86,8 @@ def bench_fmu(fmu_path: Path, t_end: float, h: float, repeat: int):
     return best, forces
 
 
-def bench_python(green, t_end: float, h: float, repeat: int) -> tuple[float, float, np.ndarray]:
+def bench_python(green, t_end: float, h: float, repeat: int, weights: str | None = "exact"
+                 ) -> tuple[float, float, np.ndarray]:  # fmt: skip
     from wheelrail_ros.model.parameters import Contact, Wheel
     from wheelrail_ros.model.stepper import Stepper
 
@@ -87,7 +96,7 @@ def bench_python(green, t_end: float, h: float, repeat: int) -> tuple[float, flo
     forces = np.empty(n)
     for _ in range(repeat + 1):  # the first run compiles (numba cache)
         s = Stepper(green, Wheel(550.0, 100e3), Contact(11.86e10, None), initial="preloaded",
-                    weights="exact")
+                    weights=weights)
         start = time.perf_counter()
         for k in range(n):
             zr = 20e-6 * np.sin(2 * np.pi * 200.0 * k * h)
@@ -129,9 +138,12 @@ def main() -> None:
             times[precision], forces[precision] = bench_fmu(fmu, args.duration, args.step,
                                                             args.repeat)  # fmt: skip
     t_cosim, t_batch, f_py = bench_python(green, args.duration, args.step, args.repeat)
-    rows = [(f"{p} FMU via {how}", times[p][how]) for p in precisions for how in ("fmpy", "raw")]
+    _, t_default, _ = bench_python(green, args.duration, args.step, args.repeat, None)
+    rows = [(f"{p} FMU via {how}", times[p][how]) for p in precisions
+            for how in ("fmpy", "raw", "one")]  # fmt: skip
     rows += [("Python stepper, advance per 1 ms", t_cosim),
-             ("Python stepper, one advance call", t_batch)]  # fmt: skip
+             ("Python stepper, one advance call", t_batch),
+             ("Python default stepper, one call", t_default)]  # fmt: skip
     for label, t in rows:
         print(f"{label:36s} {t:7.3f} s  {n_sub / t:10.0f} steps/s  "
               f"{args.duration / t:6.1f} x real time")  # fmt: skip
