@@ -470,20 +470,22 @@ static void solve_coupled(int n, const double *f, double comp[][NW], const Law *
 #else
 #define WR_CLONES
 #endif
-#define WR_DOT(name, type)                                                                   \
+#define WR_DOT(name, type, lanes)                                                            \
     WR_CLONES static double name(const type *restrict w, const double *restrict x, size_t n) { \
-        double acc[WR_LANES] = {0.0};                                                        \
+        double acc[lanes] = {0.0};                                                           \
         size_t k = 0;                                                                        \
-        for (; k + WR_LANES <= n; k += WR_LANES)                                             \
-            for (size_t j = 0; j < WR_LANES; j++) acc[j] += (double)w[k + j] * x[k + j];     \
+        for (; k + lanes <= n; k += lanes)                                                   \
+            for (size_t j = 0; j < lanes; j++) acc[j] += (double)w[k + j] * x[k + j];        \
         for (; k < n; k++) acc[0] += (double)w[k] * x[k];                                    \
-        for (size_t width = WR_LANES / 2; width > 0; width /= 2)                             \
+        for (size_t width = lanes / 2; width > 0; width /= 2)                                \
             for (size_t j = 0; j < width; j++) acc[j] += acc[j + width];                     \
         return acc[0];                                                                       \
     }
-WR_DOT(dot_f64, double)
-WR_DOT(dot_f32, float)
-WR_DOT(dot_i16, int16_t)
+WR_DOT(dot_f64, double, WR_LANES)
+WR_DOT(dot_f32, float, WR_LANES)
+/* int16 rows (shaped16): the conversion lengthens each lane's chain; twice the lanes ran
+ * 1.5x faster on the default matrix (1.57 -> 1.04 us per step, load ~1.7) */
+WR_DOT(dot_i16, int16_t, 2 * WR_LANES)
 
 static int64_t max64(int64_t a, int64_t b) { return a > b ? a : b; }
 static int64_t min64(int64_t a, int64_t b) { return a < b ? a : b; }

@@ -21,7 +21,9 @@ from .cosim import _guard_duration, case_excitation, check_steps, report
 
 DT = 25e-6
 PROFILE_SPACING = 2.5e-4  # m
-WEIGHTS = "mixed"  # float64 to 10 ms, a float32 tail: the representation the track FMU mirrors
+# float64 to 10 ms, a float32 tail, for both the in-process track and its FMU (which holds any
+# representation); kept so that the measured figures of docs/coupling.md stand
+WEIGHTS = "mixed"
 
 
 def run_braking(args: argparse.Namespace, vehicle: Any) -> int:
