@@ -5,7 +5,7 @@ steps apart, against the force filtered by a fixed kernel (per-phase rings of Q 
 A low band keeps it cheap: fmax 1000 Hz at dt = 0.1 ms gives D = floor(1 / (3.4 fmax
 dt)) = 2. The C and Python steppers hold the same rows and agree to round-off (1e-12 of
 each output's range), through fmpy (both couplings, both starts, a flat that lifts the
-wheel off) and once through OSP libcosim.
+wheel off; FMI 2 and once FMI 3) and once through OSP libcosim.
 """
 
 from __future__ import annotations
@@ -75,8 +75,9 @@ def _python(green, coupling: str, initial: str, n: int = N) -> np.ndarray:
     return np.stack([res[k] for k in keys], axis=1)
 
 
-def _fmu(unzipdir: Path, coupling: str, initial: str, steps: range) -> tuple[FMUSlave, list]:
-    s = FMUSlave(2, unzipdir, "decimated", wheel_inside=coupling == "wheel",
+def _fmu(unzipdir: Path, coupling: str, initial: str, steps: range, version: int = 2
+         ) -> tuple[FMUSlave, list]:  # fmt: skip
+    s = FMUSlave(version, unzipdir, "decimated", wheel_inside=coupling == "wheel",
                  preloaded=initial == "preloaded")  # fmt: skip
     return s, _steps(s, steps)
 
@@ -118,6 +119,15 @@ def test_equals_the_python_stepper(green, built, coupling, initial):
     _assert_close(got, want)
     force = want[:, 0]
     assert force.min() == 0.0 and force.max() > 2e5  # the flat lifts the wheel, then hits
+
+
+def test_fmi3_build_equals_the_python_stepper(green, tmp_path):
+    path = strict_build(build_fmu, green, tmp_path / "d3.fmu", precision="decimated",
+                        fmi_version=3)  # fmt: skip
+    s, got = _fmu(Path(extract(path, unzipdir=tmp_path / "u3")), "wheel", "preloaded",
+                  range(N), version=3)  # fmt: skip
+    s.close()
+    _assert_close(got, _python(green, "wheel", "preloaded"))
 
 
 def test_restored_state_rebuilds_the_filtered_forces(built):
