@@ -21,6 +21,7 @@ from collections.abc import Sequence
 import numpy as np
 import numpy.typing as npt
 
+from ._history import _jit_inline
 from .parameters import Contact
 from .stepper import (
     _P_DREF,
@@ -46,7 +47,7 @@ N_PARAMS = 12
 LAW_HERTZ, LAW_LINEAR, LAW_PIECEWISE = 0.0, 1.0, 2.0
 
 
-@_jit
+@_jit_inline
 def _rate(delta: float, prev1: float, prev2: float, dt: float) -> tuple[float, float]:
     """Rate of the deflection and its slope in ``delta``: BDF2 on the step grid.
 
@@ -58,7 +59,7 @@ def _rate(delta: float, prev1: float, prev2: float, dt: float) -> tuple[float, f
     return (3.0 * delta - 4.0 * prev1 + prev2) / (2.0 * dt), 1.5 / dt
 
 
-@_jit
+@_jit_inline
 def _piecewise(
     delta: float, prev1: float, prev2: float, params: Real, dt: float
 ) -> tuple[float, float]:
@@ -107,7 +108,7 @@ def _solve_law(
     return alpha + beta * delta, 2
 
 
-@_jit
+@_jit_inline
 def _law(
     delta: float, params: Real, prev1: float, prev2: float, dt: float
 ) -> tuple[float, float]:
@@ -126,7 +127,7 @@ def _law(
     return ch * delta * root, 1.5 * ch * root
 
 
-@_jit
+@_jit_inline
 def _residual(
     delta: Real, f: Real, comp: Real, params: Real, p: Real, res: Real, slope: Real, prev: Real,
     dt: float,
@@ -148,7 +149,7 @@ def _residual(
     return worst
 
 
-@_jit
+@_jit_inline
 def _newton_step(jac: Real, comp: Real, slope: Real, res: Real, step: Real) -> bool:
     """Solve ``(I + C diag(h')) step = -R`` into ``step`` (the Newton step); False if singular."""
     n = res.size
