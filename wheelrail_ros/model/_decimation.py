@@ -25,7 +25,7 @@ The represented weights are therefore exact below ``H`` and from ``M - E`` on, a
 ``H <= m < M - E`` (a banded normal system with a small ridge, the same for every
 row, solved once by banded Cholesky), rounded to float32; ``w~`` is evaluated
 from the rounded values. Against the exact weights, the contact force of the
-default track differs by 1.1e-7 over a 12 um / 60 mm corrugation and 4.7e-8 over
+default track differs by 1.0e-7 over a 12 um / 60 mm corrugation and 4.3e-8 over
 a 1.5 mm x 120 mm wheel flat that lifts the wheel (40000 steps;
 ``test/test_stepper.py`` holds a bound).
 

@@ -200,7 +200,7 @@ class Stepper:
         ``"exact"``. ``"decimated"`` (:mod:`._decimation`): the lags below 3.2 ms
         and the last few in float64, the others interpolated from float32
         coefficients every D steps (D = 4 by default): 5.3 KiB per step instead of
-        31 KiB, the contact force within 1.1e-7 of the exact weights at dt = 25 us
+        31 KiB, the contact force within 1.0e-7 of the exact weights at dt = 25 us
         (stepping is bound by memory bandwidth). ``"shaped16"``: the lags below
         3.2 ms and the last two in float64, the others 16-bit with second-order
         error feedback: 8.6 KiB per step, the contact force within 2.1e-7 of the
