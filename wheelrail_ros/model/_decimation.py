@@ -27,7 +27,7 @@ row, solved once by banded Cholesky), rounded to float32; ``w~`` is evaluated
 from the rounded values. Against the exact weights, the contact force of the
 default track differs by 1.0e-7 over a 12 um / 60 mm corrugation and 4.3e-8 over
 a 1.5 mm x 120 mm wheel flat that lifts the wheel (40000 steps;
-``test/test_stepper.py`` holds a bound).
+``test/test_decimated.py`` holds a bound on a coarser matrix).
 
 ``D = floor(1 / (3.4 fmax dt))``: the grid's Nyquist frequency ``1 / (2 D dt)`` is at
 least 1.7 ``fmax``, room for the kernel's transition band. ``h`` is a Kaiser-windowed
