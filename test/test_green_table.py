@@ -240,9 +240,14 @@ def test_new_dt_resampled_from_a_cached_table(track, tmp_path, monkeypatch):
     peak = np.abs(ref.rail_nodes).max()
     assert np.abs(got.rail_nodes - ref.rail_nodes).max() < 1e-12 * peak
     assert np.abs(got.sleeper_nodes - ref.sleeper_nodes).max() < 1e-12 * peak
-    # The reloaded file is the same; a matrix at the new dt is within round-off too.
+    # Kept in memory, not written (resampled again next time: the same, bit for bit).
+    assert len(list(tmp_path.glob("table-*.wrgm"))) == 1
+    assert not got.rail_nodes.flags.writeable  # as a mapped table (one kernel signature)
+    calls.clear()
     again = gt.green_table(track, reach=0.6, cache_dir=tmp_path, **new)
+    assert calls == []
     np.testing.assert_array_equal(again.rail_nodes, got.rail_nodes)
+    # A matrix at the new dt is within round-off too.
     settings = gm.GreenMatrixSettings(speed=15.0, **{**new, "memory": 0.01})
     a = gm.compute_green_matrix(track, settings, table=got)
     b = gm.compute_green_matrix(track, settings)
@@ -263,3 +268,71 @@ def test_resampling_refused_or_checked(track, tmp_path, monkeypatch):
     assert calls == [1, 1]
     ref = gt.compute_green_table(track, reach=1.2, **{**CHEAP, "dt": 4e-5})
     assert np.abs(t.rail_nodes - ref.rail_nodes).max() < 1e-13 * np.abs(ref.rail_nodes).max()
+
+
+def test_kernels_compiled_ahead_equal_jit_and_need_no_numba(track, table, tmp_path, monkeypatch):
+    # model/_aot_green compiles the JIT kernels' own source (serial, in threads over rows,
+    # bay pairs or lags); each export against its JIT kernel on the same arguments.
+    import subprocess
+    import sys
+
+    from wheelrail_ros.model import _aot_green
+    from wheelrail_ros.model import _green_kernels as jit
+
+    path, _ = _aot_green.build(tmp_path)
+    assert path.is_file() and path.parent == tmp_path / "kernels"
+    monkeypatch.setenv("WHEELRAIL_CACHE_DIR", str(tmp_path))
+    assert _aot_green.kernel("rail_rows") is not jit._rail_rows
+    monkeypatch.setattr(_aot_green, "threads", lambda: 3)  # parts of unequal sizes
+    nodes, weights = table._setup()
+    pos = np.arange(250) * 0.0024
+    for name, tab in (("rail_rows", table.rail_nodes), ("sleeper_rows", table.sleeper_nodes)):
+        for offset, speed, grid in ((0.0, 24.0, True), (-0.37, 13.0, False)):
+            args = (tab, nodes, weights, D, pos, offset, speed * table.dt, grid)
+            want, got = np.empty((250, 201)), np.empty((250, 201))
+            getattr(jit, f"_{name}")(*args, want)
+            _aot_green.kernel(name)(*args, got)
+            assert np.abs(got - want).max() <= 1e-14 * np.abs(want).max()
+    # An argument of another type than exported (here not C-contiguous) goes to the JIT
+    # kernel, never to the compiled one (whose unboxing checks only the item size).
+    routed = []
+    monkeypatch.setattr(_aot_green, "_jit", lambda name: lambda *a: routed.append(name))
+    strided = np.empty((250, 402))[:, ::2]
+    _aot_green.kernel("rail_rows")(*args, strided)
+    _aot_green.kernel("rail_rows")(table.rail_nodes[:, :, ::-1], *args[1:], got)
+    assert routed == ["rail_rows", "rail_rows"]
+    monkeypatch.undo()
+    monkeypatch.setenv("WHEELRAIL_CACHE_DIR", str(tmp_path))
+    start, w = gt.time_table._stencils(1e-4, 8e-5, 200)
+    src = np.ascontiguousarray(table.rail_nodes).reshape(3, 201, -1)
+    want, got = np.empty((3, 200, 100)), np.empty((3, 200, 100))
+    jit._resample_lags(src, start[:150], w[:150], want)
+    _aot_green.kernel("resample_lags")(src, start[:150], w[:150], got)
+    np.testing.assert_array_equal(got[:, :150], want[:, :150])
+    f = impulse.frequency_grid(1000.0, 4.0)
+    monkeypatch.setenv("WHEELRAIL_AOT", "0")
+    ref = impulse.filon_matrix(f, 1e-4, 60, first=3)
+    monkeypatch.setenv("WHEELRAIL_AOT", "1")
+    np.testing.assert_array_equal(impulse.filon_matrix(f, 1e-4, 60, first=3), ref)
+    # A new dt (resampled) and a new speed on a cached track in a fresh process of the
+    # installed package: no numba imported, the matrices those of the JIT path.
+    fine = {**CHEAP, "dt": 5e-5}
+    gt.green_table(track, reach=0.6, cache_dir=tmp_path, **fine)
+    new = gm.GreenMatrixSettings(speed=15.0, **{**fine, "dt": 4e-5, "memory": 0.01})
+    code = (
+        "import sys, numpy as np\n"
+        "from wheelrail_ros.model import green_matrix as gm, parameters\n"
+        "track = parameters.load('uic60').track\n"
+        f"s = gm.{new!r}\n"
+        "m, _ = gm.cached_green_matrix(track, s)\n"
+        "np.save(sys.argv[1], np.stack([m.rail, m.sleeper]))\n"
+        "print('numba' in sys.modules)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code, str(tmp_path / "m.npy")], text=True,
+                         capture_output=True, check=True, cwd=tmp_path)  # fmt: skip
+    assert out.stdout.split() == ["False"], out.stderr
+    got = np.load(tmp_path / "m.npy")
+    monkeypatch.setenv("WHEELRAIL_AOT", "0")
+    ref = gm.compute_green_matrix(track, new)
+    assert np.abs(got[0] - ref.rail).max() <= 1e-12 * np.abs(ref.rail).max()
+    assert np.abs(got[1] - ref.sleeper).max() <= 1e-12 * np.abs(ref.sleeper).max()

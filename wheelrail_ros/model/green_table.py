@@ -59,6 +59,7 @@ import dataclasses
 import hashlib
 import json
 import math
+import mmap
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -332,10 +333,10 @@ class GreenTable:
         wheels (negative: the source ahead). Shape (len(positions), n_lags); written
         into ``out`` (C-contiguous float64 of that shape, e.g. a mapped file) if given.
         """
-        from ._green_kernels import _rail_rows
+        from ._aot_green import kernel
 
         return self._rows(
-            _rail_rows, self.rail_nodes, positions, source_offset, speed, n_lags, out
+            kernel("rail_rows"), self.rail_nodes, positions, source_offset, speed, n_lags, out
         )
 
     def sleeper_matrix(
@@ -347,10 +348,10 @@ class GreenTable:
         out: Real | None = None,
     ) -> Real:
         """:meth:`rail_matrix` for the sleeper nearest each position (ties: the one ahead)."""
-        from ._green_kernels import _sleeper_rows
+        from ._aot_green import kernel
 
         return self._rows(
-            _sleeper_rows, self.sleeper_nodes, positions, source_offset, speed, n_lags, out
+            kernel("sleeper_rows"), self.sleeper_nodes, positions, source_offset, speed, n_lags, out
         )
 
 
@@ -369,6 +370,16 @@ def compute_green_table(
     last = pairs_for_reach(reach, track.sleeper.spacing)
     rail_f, sleeper_f = node_receptance(track, fmax_hz, df_hz, nodes, range(last + 1), progress)
     return _to_table(track, dt, n_lags, fmax_hz, df_hz, nodes, rail_f, sleeper_f, progress)
+
+
+def _plain_pages(shape: tuple[int, ...]) -> Real:
+    """Return a new float64 array on ordinary pages (anonymous ``mmap``).
+
+    numpy asks for transparent huge pages for large arrays; where the kernel compacts
+    memory to find them, the first touch of 66 MB took 0.4-0.8 s here instead of 0.05 s.
+    """
+    n = math.prod(shape)
+    return np.frombuffer(mmap.mmap(-1, max(n, 1) * 8), np.float64, n).reshape(shape)
 
 
 def _n_lags(memory: float, dt: float) -> int:
@@ -489,18 +500,25 @@ def green_table(
         _save(path_r, meta_r, {"rail": rail_f, "sleeper": sleeper_f})
     else:
         rail_f, sleeper_f = rec["rail"][: last + 1], rec["sleeper"][: last + 1]
-    if cached is None:  # made straight into the mapped file (no copy)
+    if cached is None:
         n = int(nodes)
-        specs = {"rail": ((last + 1, n_lags, n, n), np.float64),
-                 "sleeper": ((last + 1, n_lags, n), np.float64)}  # fmt: skip
+        shapes = {"rail": (last + 1, n_lags, n, n), "sleeper": (last + 1, n_lags, n)}
         finer = time_table.finer_table(directory, meta_t, last + 1, n_lags)
         source = None if finer is None else _load(finer[1], finer[2], ("rail", "sleeper"))
-        with matrix_file.create_v2(path_t, meta_t, specs) as arrays:
-            if source is None or not time_table.resample(
-                source, finer[0], dt, n_lags, fmax_hz, df_hz, rail_f, sleeper_f, arrays, progress
-            ):  # fmt: skip
-                _to_table(track, dt, n_lags, fmax_hz, df_hz, nodes, rail_f, sleeper_f,
-                          progress, out=arrays)  # fmt: skip
+        if source is not None:
+            # Resampled from a finer cached table: kept in memory, not written (hashing,
+            # writing and syncing it cost about what resampling it again does).
+            arrays = {name: _plain_pages(shape) for name, shape in shapes.items()}
+            if time_table.resample(source, finer[0], dt, n_lags, fmax_hz, df_hz, rail_f,
+                                   sleeper_f, arrays, progress):  # fmt: skip
+                for a in arrays.values():
+                    a.flags.writeable = False  # as a mapped table: one kernel signature
+                return GreenTable(track, float(dt), float(fmax_hz), float(df_hz), int(nodes),
+                                  arrays["rail"], arrays["sleeper"])  # fmt: skip
+        specs = {name: (shape, np.float64) for name, shape in shapes.items()}
+        with matrix_file.create_v2(path_t, meta_t, specs) as arrays:  # no copy in memory
+            _to_table(track, dt, n_lags, fmax_hz, df_hz, nodes, rail_f, sleeper_f, progress,
+                      out=arrays)  # fmt: skip
         return GreenTable(track, float(dt), float(fmax_hz), float(df_hz), int(nodes),
                           arrays["rail"], arrays["sleeper"])  # fmt: skip
     done = cached["rail"].shape[0]

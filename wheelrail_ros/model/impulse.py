@@ -116,7 +116,7 @@ def filon_matrix(frequency_hz: Real, dt: float, n_lags: int, first: int = 0) -> 
     ndarray, shape (n_lags - first, nf)
         Weights in rad/s: ``values`` in m/N give m/(N s).
     """
-    from ._green_kernels import _filon_rows
+    from ._aot_green import kernel
 
     omega = 2.0 * np.pi * np.asarray(frequency_hz, dtype=float)
     n = omega.size
@@ -134,8 +134,8 @@ def filon_matrix(frequency_hz: Real, dt: float, n_lags: int, first: int = 0) -> 
     angle = 2.0 * np.pi * np.arange(max(n_fft, 1)) / max(n_fft, 1)
     sub, upper, inv_diag, z = _spline_system(n)
     out = np.empty((t.size, n))
-    _filon_rows(omega, t, lags, np.ascontiguousarray(coef), n_fft, np.cos(angle), np.sin(angle),
-                sub, upper, inv_diag, z, 6.0 / h**2, out)  # fmt: skip
+    kernel("filon_rows")(omega, t, lags, np.ascontiguousarray(coef), n_fft, np.cos(angle),
+                         np.sin(angle), sub, upper, inv_diag, z, 6.0 / h**2, out)  # fmt: skip
     return out
 
 

@@ -167,7 +167,9 @@ def resample(
     cannot reach, and the check). Returns False (``out`` then undefined) if a check lag
     differs from the Filon rule by more than :data:`CHECK_TOLERANCE` of the peak.
     """
-    from ._green_kernels import _resample_lags
+    from ._aot_green import kernel
+
+    resample_lags = kernel("resample_lags")
 
     report = progress or (lambda stage, fraction: None)
     n_pairs = out["rail"].shape[0]
@@ -178,21 +180,25 @@ def resample(
     for name in ("rail", "sleeper"):
         src = source[name][:n_pairs]
         dst = out[name]
-        _resample_lags(src.reshape(n_pairs, src_lags, -1), start[:inside], weights[:inside],
+        resample_lags(src.reshape(n_pairs, src_lags, -1), start[:inside], weights[:inside],
                        dst.reshape(n_pairs, n_lags, -1))  # fmt: skip
-    if inside < n_lags:  # the last lags, beyond the cached memory: the Filon rule
-        transform(dt, n_lags, fmax_hz, df_hz, rail_f, sleeper_f, out, first_lag=inside)
     report("time transform", 0.9)
-    # Check lags against the Filon rule directly (every node pair of every bay pair).
+    # The last lags (their stencil would pass the cached memory) by the Filon rule, and
+    # check lags against it (every node pair of every bay pair): one product for both.
     check = np.unique(np.linspace(0, max(inside - 1, 0), 5).astype(np.int64))
     f = frequency_grid(fmax_hz, df_hz)
-    peak = np.abs(out["rail"][0, : min(n_lags, 8)]).max()
-    for m in check:
-        w = filon_matrix(f, dt, int(m) + 1, first=int(m))[0]
-        for name, values in (("rail", rail_f), ("sleeper", sleeper_f)):
-            want = values.reshape(n_pairs, -1, values.shape[-1]) @ w
-            got = out[name][:, m].reshape(n_pairs, -1)
-            if not np.abs(got - want).max() <= CHECK_TOLERANCE * peak:
-                return False
+    rule = [filon_matrix(f, dt, int(m) + 1, first=int(m)) for m in check]
+    if inside < n_lags:
+        rule.append(filon_matrix(f, dt, n_lags, first=inside))
+    rule = np.concatenate(rule)  # (lags, nf)
+    worst = 0.0
+    for name, values in (("rail", rail_f), ("sleeper", sleeper_f)):
+        want = values.reshape(-1, values.shape[-1]) @ rule.T  # (node pairs, lags)
+        want = want.reshape(n_pairs, -1, rule.shape[0]).transpose(0, 2, 1)
+        dst = out[name].reshape(n_pairs, n_lags, -1)
+        dst[:, inside:] = want[:, check.size :]
+        worst = max(worst, np.abs(dst[:, check] - want[:, : check.size]).max())
+    if not worst <= CHECK_TOLERANCE * np.abs(out["rail"][0, : min(n_lags, 8)]).max():
+        return False
     report("time transform", 1.0)
     return True
