@@ -9,19 +9,23 @@ of main before a change) for the baseline in the same run, alternating:
   on a tiny table first; wall and CPU time and the stages (receptance at the
   node pairs, time transform, rail and sleeper assembly);
 * ``new speed`` (30 m/s) and ``new dt`` (20 us) with the first matrix's table
-  cached (``cached_green_matrix`` of the default into a fresh cache, in one child):
-  the call in a fresh child each, with no warm-up, as a user's next
-  ``wheelrail precompute --speed 30`` makes it (numba imported and its kernels
-  loaded from numba's cache inside the call); the same two calls again in a child
-  with numba warm; and, as after a fresh install (``NUMBA_CACHE_DIR`` and the
-  cache new directories), the default precompute (compiling what it uses) then
-  the new speed in its own process;
+  cached (``cached_green_matrix`` of the default into a fresh cache, in one child)
+  and, where the tree has it, the Green kernels compiled ahead of time into that
+  cache (``model/_aot_green``, as ``wheelrail precompute --kernel`` does): the call
+  in a fresh child each, with no warm-up, as a user's next
+  ``wheelrail precompute --speed 30`` makes it (whether numba was imported is
+  reported); the same with ``WHEELRAIL_AOT=0`` (numba imported and its kernels
+  loaded from numba's cache inside the call); the two calls again in a child with
+  numba warm; and, as after a fresh install (``NUMBA_CACHE_DIR`` and the cache new
+  directories, no compiled module), the default precompute (compiling what it
+  uses) then the new speed in its own process;
 * ``precompute RSS``: peak RSS of ``wheelrail precompute -o FILE`` (default);
 * ``load``: ``load_green_matrix`` of the default file, in-process (best of 5,
   after one load that verifies and records the checksum), and a whole process
   that imports the package and loads the file (best of 3);
 * ``accuracy``: the largest difference of the rail and sleeper matrices from the
-  baseline's, relative to their peaks.
+  baseline's, relative to their peaks: the cold default, and the new speed and new
+  dt made in the fresh processes.
 
 Bounds printed beside a missed target: the matrix products' flops against this
 machine's dgemm rate (measured here), and what is left (Python, kernels).
@@ -92,9 +96,26 @@ from wheelrail_ros.model import green_matrix as gm, parameters
 track = parameters.preset("uic60").track
 s = gm.GreenMatrixSettings(**json.loads(sys.argv[1]))
 w, c = time.perf_counter(), time.process_time()
-gm.cached_green_matrix(track, s)
+m, _ = gm.cached_green_matrix(track, s)
 w1, c1 = time.perf_counter(), time.process_time()
-print(json.dumps({"wall": w1 - w, "cpu": c1 - c, "process": w1 - w0}))
+if len(sys.argv) > 2:  # keep the matrix for the accuracy check (outside the timing)
+    import numpy as np
+    np.save(sys.argv[2], np.stack([m.rail, m.sleeper]))
+print(json.dumps({"wall": w1 - w, "cpu": c1 - c, "process": w1 - w0,
+                  "numba": "numba" in sys.modules}))
+"""
+
+# The Green kernels compiled ahead of time (model/_aot_green.py), where the tree has them.
+_BUILD = """
+import json, time
+w = time.perf_counter()
+try:
+    from wheelrail_ros.model import _aot_green
+except ImportError:
+    print(json.dumps({"built": False}))
+else:
+    _aot_green.build()
+    print(json.dumps({"built": True, "seconds": time.perf_counter() - w}))
 """
 
 # The same calls in a process that has numba and the kernels loaded already.
@@ -122,10 +143,17 @@ def _new_settings(tree: Path | None, cache: Path, fresh_numba: Path | None) -> d
                     f.unlink()
 
     made = max(f.stat().st_mtime_ns for f in cache.iterdir())
+    built, _ = _run(_BUILD, [], env)  # as `wheelrail precompute --kernel` would
     out = {}
     for name, kw in _NEW_SETTINGS.items():
-        out[name], _ = _run(_FRESH, [json.dumps(kw)], env)
-    forget()
+        keep = [str(cache.parent / f"{cache.name}-{name}.npy")]
+        out[name], _ = _run(_FRESH, [json.dumps(kw), *keep], env)
+        out[name].update(matrix=keep[0], aot=built.get("built", False))
+        forget()
+        if built.get("built"):  # the same without the compiled module: numba's JIT kernels
+            jit, _ = _run(_FRESH, [json.dumps(kw)], {**env, "WHEELRAIL_AOT": "0"})
+            out[name]["jit"] = jit
+            forget()
     warm, _ = _run(_WARM_NEW, [json.dumps(_NEW_SETTINGS)], env)
     for name, (wall, cpu) in warm.items():
         out[name].update(warm_wall=wall, warm_cpu=cpu)
@@ -239,9 +267,15 @@ def main(argv: list[str] | None = None) -> int:  # noqa: C901, PLR0915
             new = _new_settings(tree, tmp / f"new-{name}", tmp / f"numba-{name}")
             results[name].update(new_speed=new["speed"], new_dt=new["dt"])
             for what, r in new.items():
-                print(f"{name}: new {what}, fresh process: call {r['wall']:.2f} s wall, "
-                      f"{r['cpu']:.2f} s CPU (whole process {r['process']:.2f} s); numba warm: "
+                kind = "kernels compiled ahead" if r["aot"] else "numba JIT"
+                print(f"{name}: new {what}, fresh process ({kind}, numba imported: "
+                      f"{r.get('numba')}): call {r['wall']:.2f} s wall, {r['cpu']:.2f} s CPU "
+                      f"(whole process {r['process']:.2f} s); numba warm: "
                       f"{r['warm_wall']:.2f} s wall, {r['warm_cpu']:.2f} s CPU", flush=True)
+                if "jit" in r:
+                    print(f"{name}: new {what}, fresh process without the compiled module "
+                          f"(WHEELRAIL_AOT=0): call {r['jit']['wall']:.2f} s wall, "
+                          f"{r['jit']['cpu']:.2f} s CPU", flush=True)  # fmt: skip
             first = new["speed"]["install"]
             print(f"{name}: after a fresh install (numba cache empty), the default precompute "
                   f"{first['first']:.2f} s (whole process, compiling); then the new speed: call "
@@ -265,9 +299,14 @@ def main(argv: list[str] | None = None) -> int:  # noqa: C901, PLR0915
                 a = np.load(tmp / f"baseline.{part}.npy")
                 b = np.load(tmp / f"this tree.{part}.npy")
                 acc[part] = float(np.abs(a - b).max() / np.abs(a).max())
+            for what in ("speed", "dt"):  # the new matrices (resampled table for the dt)
+                a = np.load(results["baseline"][f"new_{what}"]["matrix"])
+                b = np.load(results["this tree"][f"new_{what}"]["matrix"])
+                acc[f"new {what}"] = float(np.abs(a - b).max() / np.abs(a).max())
             results["this tree"]["accuracy"] = acc
             print(f"max difference from the baseline, of the peak: rail {acc['rail']:.1e}, "
-                  f"sleeper {acc['sleeper']:.1e}")  # fmt: skip
+                  f"sleeper {acc['sleeper']:.1e}; new speed {acc['new speed']:.1e}, new dt "
+                  f"{acc['new dt']:.1e} (rail and sleeper)")  # fmt: skip
     load1 = os.getloadavg()
     rows = _rows(results, gemm["gflops"])
     print(f"\nload average at end: {load1[0]:.2f} {load1[1]:.2f} {load1[2]:.2f}\n")
@@ -314,12 +353,18 @@ def _rows(results: dict[str, dict], gflops: float) -> list[dict]:
         ("new_speed", "new speed on a cached track (30 m/s)",
          "assembly of 800 x 4001 + writing the file"),
         ("new_dt", "new dt on a cached track (20 us)",
-         "time transform (1437 x 5001 weights, one product) + assembly 1250 x 5001 + writing"),
+         "resampling the cached 25 us table + assembly 1250 x 5001 + writing the matrix"),
     ):  # fmt: skip
         r, b = new[key], base.get(key, {})
+        how = ("kernels compiled ahead of time (model/_aot_green), numba not imported"
+               if r["aot"] and not r.get("numba") else "numba loaded from its cache")
         row(figure + ", fresh process", "<= 1 s", 1.0, "s", r["wall"], b.get("wall"),
-            f"{r['cpu']:.2f} s CPU; the call in a fresh process, numba loaded from its cache "
-            f"(no warm-up); {work}")  # fmt: skip
+            f"{r['cpu']:.2f} s CPU; the call in a fresh process (no warm-up), {how}; "
+            f"{work}")  # fmt: skip
+        if "jit" in r:
+            row(figure + ", fresh process, numba JIT", "<= 1 s", 1.0, "s", r["jit"]["wall"],
+                b.get("wall"), f"{r['jit']['cpu']:.2f} s CPU; WHEELRAIL_AOT=0 (the compiled "
+                "module not used): numba imported and its kernels loaded from its cache")
         row(figure + ", numba warm", "<= 1 s", 1.0, "s", r["warm_wall"], b.get("warm_wall"),
             f"{r['warm_cpu']:.2f} s CPU; numba and the kernels already loaded")
     first = new["new_speed"]["install"]
@@ -338,6 +383,9 @@ def _rows(results: dict[str, dict], gflops: float) -> list[dict]:
         acc = new["accuracy"]
         row("rail matrix vs baseline", "<= 1e-9 of peak", 1e-9, "", acc["rail"], None,
             f"sleeper {acc['sleeper']:.1e}")
+        for what in ("speed", "dt"):
+            row(f"new {what} matrix vs baseline", "<= 1e-9 of peak", 1e-9, "",
+                acc[f"new {what}"], None, "rail and sleeper, fresh process")
     return rows
 
 
