@@ -114,11 +114,18 @@ _SPLIT = {"rail_rows": (4, 8), "sleeper_rows": (4, 8), "resample_lags": (0, 3),
 
 
 def threads() -> int:
-    """Threads the compiled kernels use: the CPUs this process may run on."""
+    """Threads the compiled kernels use: this process's CPUs, at most ``NUMBA_NUM_THREADS``.
+
+    The same limit as numba's JIT kernels where that variable is set.
+    """
     try:
-        return max(1, len(os.sched_getaffinity(0)))
+        n = len(os.sched_getaffinity(0))
     except AttributeError:  # pragma: no cover - not Linux
-        return os.cpu_count() or 1
+        n = os.cpu_count() or 1
+    limit = os.environ.get("NUMBA_NUM_THREADS", "").strip()
+    if limit.isdigit() and int(limit) > 0:
+        n = min(n, int(limit))
+    return max(1, n)
 
 
 def _parallel(name: str, func: Callable[..., None], args: tuple) -> None:
