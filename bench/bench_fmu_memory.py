@@ -1,6 +1,7 @@
 """Benchmark: what the WheelRailTrack FMU costs to instantiate, in time and memory.
 
-The default matrix (24 m/s, dt = 25 us, 1000 x 4001, 64 MB of resource):
+The default matrix (24 m/s, dt = 25 us, 1000 x 4001) in the FMU's default precision
+(``decimated``: 10.8 MB of resource; ``--precision float64``: 64 MB):
 
 - the CRC-32 of the resource (cosimulation.c's checksum32, slicing by 8) in GB/s, and
   its share of the first instantiation;
@@ -9,7 +10,7 @@ The default matrix (24 m/s, dt = 25 us, 1000 x 4001, 64 MB of resource):
 - the resident set size (VmRSS) of a fresh process with 1 and with 4 instances, each
   initialized and stepped 10 ms.
 
-    PYTHONPATH=. python bench/bench_fmu_memory.py [--green FILE.npz]
+    PYTHONPATH=. python bench/bench_fmu_memory.py [--green FILE.npz] [--precision P]
 
 Linux only (/proc/self/status). Timings are wall times on a shared machine.
 """
@@ -86,10 +87,11 @@ def crc_throughput(src: Path, n_bytes: int) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--green", default=None, help="a Green matrix file (default: cached)")
+    parser.add_argument("--precision", default=None, help="the FMU's (default: its default)")
     args = parser.parse_args()
     from fmpy import extract
 
-    from wheelrail_ros.fmi.build import build_fmu, fmu_source_dir
+    from wheelrail_ros.fmi.build import build_fmu, default_precision, fmu_source_dir
     from wheelrail_ros.model import parameters
     from wheelrail_ros.model.green_matrix import cached_green_matrix, load_green_matrix
 
@@ -97,10 +99,11 @@ def main() -> None:
         green = load_green_matrix(args.green)
     else:
         green = cached_green_matrix(parameters.preset("uic60").track)[0]
-    n_bytes = 2 * green.rail.nbytes
+    precision = args.precision or default_precision(green)
     with tempfile.TemporaryDirectory() as tmp:
-        path = build_fmu(green, Path(tmp) / "WheelRailTrack.fmu")
+        path = build_fmu(green, Path(tmp) / "WheelRailTrack.fmu", precision=precision)
         unzipdir = extract(str(path), unzipdir=str(Path(tmp) / "u"))
+        n_bytes = (Path(unzipdir) / "resources" / "green.bin").stat().st_size
         gbs = crc_throughput(fmu_source_dir() / "src", n_bytes)
         runs = {}
         for k in (1, 4):
@@ -108,8 +111,8 @@ def main() -> None:
                                  check=True, capture_output=True, text=True)  # fmt: skip
             runs[k] = json.loads(out.stdout.strip().splitlines()[-1])
     first = runs[4]["instantiate_s"][0]
-    print(f"matrix {green.rail.shape[0]} x {green.rail.shape[1]}, resource {n_bytes / 1e6:.0f} MB;"
-          f" load average {os.getloadavg()[0]:.2f}")
+    print(f"matrix {green.rail.shape[0]} x {green.rail.shape[1]}, {precision} weights, resource "
+          f"{n_bytes / 1e6:.1f} MB; load average {os.getloadavg()[0]:.2f}")
     print(f"CRC-32 (slicing by 8): {gbs:.2f} GB/s, {n_bytes / gbs / 1e9 * 1e3:.0f} ms for the "
           f"resource = {n_bytes / gbs / 1e9 / first * 100:.0f} % of the first instantiation")
     print(f"instantiate: first {first * 1e3:.0f} ms, further "
