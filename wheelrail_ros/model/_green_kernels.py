@@ -316,39 +316,42 @@ def _rail_column(table, nodes, weights, d, positions, offset, step, m, row_basis
 
 @njit(cache=True, nogil=True, parallel=True, fastmath=_FAST)
 def _sleeper_rows(table, nodes, weights, d, positions, offset, step, grid, out):  # noqa: ANN001, ANN202
-    """Fill the nearest sleeper's rows (ties: the one ahead); load bases reused as in rail."""
+    """Fill the nearest sleeper's rows (ties: the one ahead); load bases reused as in rail.
+
+    The load's offset and basis of entry (r, m) are kept on diagonal ``r + hi - 1 - m`` of
+    the chunk, where entry (r + 1, m + 1) finds them (no copy).
+    """
     n = nodes.size
     n_rows, n_lags = out.shape
+    sleeper = np.empty(n_rows)
+    for r in range(n_rows):  # the nearest sleeper (ties: ahead)
+        sleeper[r] = math.floor(positions[r] / d + 0.5 + 1e-9) * d
     n_chunks = min(n_lags, 64)
     for chunk in prange(n_chunks):
-        basis = np.empty((2, n_rows, n))
-        load = np.empty((2, n_rows))
         lo = chunk * n_lags // n_chunks
         hi = (chunk + 1) * n_lags // n_chunks
+        basis = np.empty((n_rows + hi - lo, n))
+        load = np.empty(n_rows + hi - lo)
         cols = np.empty((hi - lo, n_rows))
         for m in range(lo, hi):
-            now = m % 2
             col = cols[m - lo]
+            s0 = hi - 1 - m
             for r in range(n_rows):
-                x = positions[r]
-                xs = math.floor(x / d + 0.5 + 1e-9) * d  # the nearest sleeper (ties: ahead)
-                y = x - offset - step * m - xs
+                s = s0 + r
+                before = load[s]  # entry (r - 1, m - 1)'s, when m > lo and r > 0
+                y = positions[r] - offset - step * m - sleeper[r]
                 if y > 0.0:  # mirror: the track is symmetric about a sleeper
                     y = -y
                 q = max(1, math.ceil(-y / d - _SNAP))
                 if q > table.shape[0]:
                     col[r] = math.nan
-                    load[now, r] = -1.0
+                    load[s] = -1.0
                     continue
                 u = min(max(y + q * d, 0.0), d)
-                load[now, r] = u
-                lxi = basis[now, r]
-                prev = load[1 - now, r - 1] if r > 0 else -1.0
-                if grid and m > lo and r > 0 and prev >= 0.0 and abs(u - prev) <= 1e-12 * d:
-                    old = basis[1 - now, r - 1]
-                    for b in range(n):
-                        lxi[b] = old[b]
-                else:
+                load[s] = u
+                lxi = basis[s]
+                if not (grid and m > lo and r > 0 and before >= 0.0
+                        and abs(u - before) <= 1e-12 * d):  # fmt: skip
                     _basis(u, nodes, weights, lxi)
                 row = table[q - 1, m]
                 total = 0.0
