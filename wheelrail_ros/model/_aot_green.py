@@ -207,7 +207,12 @@ def build(directory: str | Path | None = None, *, force: bool = False) -> tuple[
 
         name = module_name()
         with tempfile.TemporaryDirectory(dir=path.parent, prefix=".build-") as tmp:
-            cc = CC(name)
+            try:
+                cc = CC(name)
+            except RuntimeError as exc:  # no C compiler
+                raise OSError("cannot compile the Green kernels ahead of time: no C compiler "
+                              "found (numba.pycc needs one); the numba JIT kernels run "
+                              "instead") from exc  # fmt: skip
             cc.output_dir = tmp
             cc.target_cpu = "host"
             cc.verbose = False
@@ -217,7 +222,8 @@ def build(directory: str | Path | None = None, *, force: bool = False) -> tuple[
                 with contextlib.redirect_stdout(sys.stderr), _releasing_the_gil():
                     cc.compile()
             except Exception as exc:  # distutils and numba raise their own kinds
-                raise OSError(f"could not compile the Green kernels ahead of time: {exc}") from exc
+                raise OSError(f"could not compile the Green kernels ahead of time: "
+                              f"{str(exc).splitlines()[0] if str(exc) else exc!r}") from exc
             built = [p for p in Path(tmp).iterdir() if p.name.startswith(name)]
             if not built:
                 raise OSError(f"numba.pycc wrote no module {name} into {tmp}")
@@ -286,7 +292,11 @@ def _serial(kernels: ModuleType) -> dict[str, Callable[..., None]]:
 
 def main() -> int:
     """``python -m wheelrail_ros.model._aot_green``: build the module into the cache directory."""
-    path, seconds = build()
+    try:
+        path, seconds = build()
+    except OSError as exc:  # no C compiler, an unwritable cache: one line, the JIT still works
+        print(f"wheelrail_ros: {exc}", file=sys.stderr)
+        return 1
     print(f"Green kernels compiled ahead of time: {path} ({seconds:.1f} s)")
     return 0
 
