@@ -283,8 +283,15 @@ def test_kernels_compiled_ahead_equal_jit_and_need_no_numba(track, table, tmp_pa
     assert path.is_file() and path.parent == tmp_path / "kernels"
     monkeypatch.setenv("WHEELRAIL_CACHE_DIR", str(tmp_path))
     assert _aot_green.kernel("rail_rows") is not jit._rail_rows
+    import os
+
+    before = os.environ.get("NUMBA_NUM_THREADS")
     monkeypatch.setenv("NUMBA_NUM_THREADS", "1")  # the JIT kernels' limit holds here too
     assert _aot_green.threads() == 1
+    if before is None:  # as it was before numba reads its config again
+        monkeypatch.delenv("NUMBA_NUM_THREADS")
+    else:
+        monkeypatch.setenv("NUMBA_NUM_THREADS", before)
     monkeypatch.setattr(_aot_green, "threads", lambda: 3)  # parts of unequal sizes
     nodes, weights = table._setup()
     pos = np.arange(250) * 0.0024
