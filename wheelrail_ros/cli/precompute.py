@@ -91,9 +91,10 @@ def _add_precompute(subparsers: Subparsers) -> None:
     p.add_argument(
         "--kernel",
         action="store_true",
-        help="also compile the one-wheel step kernel ahead of time into the cache (once per "
-        "install and machine, ~20 s; needs a C compiler), so that short runs start without "
-        "importing numba",
+        help="also compile the one-wheel step kernel and the Green-matrix kernels ahead of "
+        "time into the cache (once per install and machine, ~30 s; needs a C compiler), so "
+        "that short runs and a new speed or dt on a cached track start without importing "
+        "numba",
     )
     p.set_defaults(handler=_run_precompute)
 
@@ -138,5 +139,9 @@ def _run_precompute(args: argparse.Namespace) -> int:
 
         kernel, seconds = _aot.build()
         print(f"stepper kernel {'compiled' if seconds else 'reused'}: {kernel}")
+        from ..model import _aot_green
+
+        kernel, seconds = _aot_green.build()
+        print(f"Green kernels {'compiled' if seconds else 'reused'}: {kernel}")
     sys.stdout.flush()
     return 0

@@ -25,8 +25,10 @@ import platform
 import sys
 import sysconfig
 import time
+from collections.abc import Callable
 from pathlib import Path
 from types import ModuleType
+from typing import Any
 
 from . import cache
 
@@ -110,17 +112,66 @@ def load(directory: str | Path | None = None) -> ModuleType | None:
     path = module_path(directory)
     key = str(path)
     if key not in _LOADED:
-        module = None
-        if path.is_file():
-            try:
-                spec = importlib.util.spec_from_file_location(module_name(), path)
-                if spec is not None and spec.loader is not None:
-                    module = importlib.util.module_from_spec(spec)
-                    spec.loader.exec_module(module)
-            except (ImportError, OSError):  # a broken file: the JIT path still works
-                module = None
-        _LOADED[key] = module
+        _LOADED[key] = import_extension(path, module_name())
     return _LOADED[key]
+
+
+def import_extension(path: Path, name: str) -> ModuleType | None:
+    """Import the extension module ``name`` from ``path``; None if absent or broken."""
+    if not path.is_file():
+        return None
+    try:
+        spec = importlib.util.spec_from_file_location(name, path)
+        if spec is not None and spec.loader is not None:
+            module = importlib.util.module_from_spec(spec)
+            spec.loader.exec_module(module)
+            return module
+    except (ImportError, OSError):  # a broken file: the JIT path still works
+        pass
+    return None
+
+
+def compile_module(
+    name: str, path: Path, export: Callable[[Any], None], what: str, force: bool = False
+) -> float:
+    """Compile the ``numba.pycc`` module ``name`` into ``path``; ``export(cc)`` declares it.
+
+    Built in a temporary directory beside ``path``, then renamed into place; nothing is
+    done when ``path`` exists (unless ``force``). Returns the seconds taken (0 if reused).
+    Raises OSError (naming ``what``) without a C compiler or when the compile fails.
+    """
+    import contextlib
+    import tempfile
+    import warnings
+
+    if path.is_file() and not force:
+        return 0.0
+    start = time.perf_counter()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # numba.pycc announces its deprecation
+        from numba.pycc import CC
+
+        with tempfile.TemporaryDirectory(dir=path.parent, prefix=".build-") as tmp:
+            try:
+                cc = CC(name)
+            except RuntimeError as exc:  # no C compiler
+                raise OSError(f"cannot compile {what} ahead of time: no C compiler found "
+                              "(numba.pycc needs one)") from exc  # fmt: skip
+            cc.output_dir = tmp
+            cc.target_cpu = "host"
+            cc.verbose = False
+            export(cc)
+            try:
+                with contextlib.redirect_stdout(sys.stderr):
+                    cc.compile()
+            except Exception as exc:  # distutils and numba raise their own kinds
+                raise OSError(f"could not compile {what} ahead of time: {exc}") from exc
+            built = [p for p in Path(tmp).iterdir() if p.name.startswith(name)]
+            if not built:
+                raise OSError(f"numba.pycc wrote no module {name} into {tmp}")
+            os.replace(built[0], path)
+    return time.perf_counter() - start
 
 
 def build(directory: str | Path | None = None, *, force: bool = False) -> tuple[Path, float]:
@@ -129,81 +180,57 @@ def build(directory: str | Path | None = None, *, force: bool = False) -> tuple[
     Nothing is done when it exists (unless ``force``). Needs numba and a C compiler.
     """
     path = module_path(directory)
-    if path.is_file() and not force:
-        return path, 0.0
-    import contextlib
-    import tempfile
-    import warnings
-
-    start = time.perf_counter()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # numba.pycc announces its deprecation
-        from numba.pycc import CC
-
-        from . import _stepper_kernel as kernel
-        from . import _weights
-
-        name = module_name()
-        with tempfile.TemporaryDirectory(dir=path.parent, prefix=".build-") as tmp:
-            cc = CC(name)
-            cc.output_dir = tmp
-            cc.target_cpu = "host"
-            cc.verbose = False
-            advance = kernel._advance
-
-            @cc.export("advance", ADVANCE_SIGNATURE)
-            def _advance_flat(  # noqa: ANN202
-                h, b, s, t, la, sp, h2, b2, s2, t2, la2, sp2, kern, first, qbuf, qhead,
-                buf, istate, fstate, params, dt, zr, p0, zw, out,
-            ):  # fmt: skip
-                advance(
-                    (h, b, s, t, la, sp), (h2, b2, s2, t2, la2, sp2), kern, first, qbuf, qhead,
-                    buf, istate, fstate, params, dt, zr, p0, zw, out,
-                )  # fmt: skip
-
-            cc.export("shape_rows", SHAPE_ROWS_SIGNATURE)(_weights.shape_rows)
-            from numba import types
-
-            from . import _history
-
-            shape_green = _weights.make_shape_green(_history._shape_rows, _history._weight_row)
-            weights = _weights.make_weights(_history._weight_row)
-            cc.export("shape_green", SHAPE_GREEN_SIGNATURE)(shape_green)
-            cc.export("conv_weights", WEIGHTS_SIGNATURE)(weights)
-            # The same for a read-only (memory-mapped) Green matrix.
-            read_only = types.Array(types.float64, 2, "C", readonly=True)
-            sig = types.void(
-                read_only, types.float64, types.int64, types.float64[::1], types.float64[:, ::1],
-                types.int16[:, ::1], types.float64[:, ::1],
-            )  # fmt: skip
-            cc.export("shape_green_ro", sig)(shape_green)
-            sig = types.void(read_only, types.float64, types.float64[:, ::1])
-            cc.export("conv_weights_ro", sig)(weights)
-            # The fit of "decimated" rows, through its dispatcher (keeping its numba flags).
-            decimate = _history._decimate_green
-
-            def _decimate_flat(g, dt, from_green, h, d, first, ridge, head, coef, last):  # noqa: ANN001, ANN202
-                decimate(g, dt, from_green, h, d, first, ridge, head, coef, last)
-
-            for suffix, green_type in (("", types.float64[:, ::1]), ("_ro", read_only)):
-                sig = types.void(
-                    green_type, types.float64, types.boolean, types.float64[::1], types.int64,
-                    types.int64, types.float64, types.float64[:, ::1], types.float32[:, ::1],
-                    types.float64[:, ::1],
-                )  # fmt: skip
-                cc.export("decimate_green" + suffix, sig)(_decimate_flat)
-            try:
-                with contextlib.redirect_stdout(sys.stderr):
-                    cc.compile()
-            except Exception as exc:  # distutils and numba raise their own kinds
-                raise OSError(f"could not compile the stepper kernel ahead of time: {exc}") from exc
-            built = [p for p in Path(tmp).iterdir() if p.name.startswith(name)]
-            if not built:
-                raise OSError(f"numba.pycc wrote no module {name} into {tmp}")
-            os.replace(built[0], path)
+    seconds = compile_module(module_name(), path, _export, "the stepper kernel", force)
     _LOADED.pop(str(path), None)
-    return path, time.perf_counter() - start
+    return path, seconds
+
+
+def _export(cc: Any) -> None:  # noqa: ANN401 - numba.pycc.CC
+    """Declare the exported functions of the stepper's module on ``cc``."""
+    from numba import types
+
+    from . import _history, _weights
+    from . import _stepper_kernel as kernel
+
+    advance = kernel._advance
+
+    @cc.export("advance", ADVANCE_SIGNATURE)
+    def _advance_flat(  # noqa: ANN202
+        h, b, s, t, la, sp, h2, b2, s2, t2, la2, sp2, kern, first, qbuf, qhead,
+        buf, istate, fstate, params, dt, zr, p0, zw, out,
+    ):  # fmt: skip
+        advance(
+            (h, b, s, t, la, sp), (h2, b2, s2, t2, la2, sp2), kern, first, qbuf, qhead,
+            buf, istate, fstate, params, dt, zr, p0, zw, out,
+        )  # fmt: skip
+
+    cc.export("shape_rows", SHAPE_ROWS_SIGNATURE)(_weights.shape_rows)
+    shape_green = _weights.make_shape_green(_history._shape_rows, _history._weight_row)
+    weights = _weights.make_weights(_history._weight_row)
+    cc.export("shape_green", SHAPE_GREEN_SIGNATURE)(shape_green)
+    cc.export("conv_weights", WEIGHTS_SIGNATURE)(weights)
+    # The same for a read-only (memory-mapped) Green matrix.
+    read_only = types.Array(types.float64, 2, "C", readonly=True)
+    sig = types.void(
+        read_only, types.float64, types.int64, types.float64[::1], types.float64[:, ::1],
+        types.int16[:, ::1], types.float64[:, ::1],
+    )  # fmt: skip
+    cc.export("shape_green_ro", sig)(shape_green)
+    sig = types.void(read_only, types.float64, types.float64[:, ::1])
+    cc.export("conv_weights_ro", sig)(weights)
+    # The fit of "decimated" rows, through its dispatcher (keeping its numba flags).
+    decimate = _history._decimate_green
+
+    def _decimate_flat(g, dt, from_green, h, d, first, ridge, head, coef, last):  # noqa: ANN001, ANN202
+        decimate(g, dt, from_green, h, d, first, ridge, head, coef, last)
+
+    for suffix, green_type in (("", types.float64[:, ::1]), ("_ro", read_only)):
+        sig = types.void(
+            green_type, types.float64, types.boolean, types.float64[::1], types.int64,
+            types.int64, types.float64, types.float64[:, ::1], types.float32[:, ::1],
+            types.float64[:, ::1],
+        )  # fmt: skip
+        cc.export("decimate_green" + suffix, sig)(_decimate_flat)
 
 
 def main() -> int:

@@ -18,20 +18,19 @@ only compares the item size), so :func:`kernel` wraps each in a check of every
 array's dtype, dimensions and C order: arguments of any other type go to the JIT
 kernel (which takes any layout), never to compiled code that would misread them.
 
-``python -m wheelrail_ros.model._aot_green`` builds it (10-20 s, once per install
-and machine; a C compiler is needed).
+``wheelrail precompute --kernel`` builds it with the stepper's module;
+``python -m wheelrail_ros.model._aot_green`` alone (10-20 s, once per install and
+machine; a C compiler is needed).
 """
 
 from __future__ import annotations
 
 import contextlib
 import hashlib
-import importlib.util
 import os
 import sys
 import sysconfig
 import threading
-import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from types import ModuleType
@@ -94,16 +93,7 @@ def load(directory: str | Path | None = None) -> ModuleType | None:
     path = module_path(directory)
     key = str(path)
     if key not in _LOADED:
-        module = None
-        if path.is_file():
-            try:
-                spec = importlib.util.spec_from_file_location(module_name(), path)
-                if spec is not None and spec.loader is not None:
-                    module = importlib.util.module_from_spec(spec)
-                    spec.loader.exec_module(module)
-            except (ImportError, OSError):  # a broken file: the JIT path still works
-                module = None
-        _LOADED[key] = module
+        _LOADED[key] = _aot.import_extension(path, module_name())
     return _LOADED[key]
 
 
@@ -187,49 +177,24 @@ def kernel(name: str) -> Callable[..., None]:
 
 
 def build(directory: str | Path | None = None, *, force: bool = False) -> tuple[Path, float]:
-    """Compile the module into ``directory/kernels`` (default: the cache); (path, seconds).
+    """Compile the Green kernels (unless built, or ``force``) into ``directory/kernels``.
 
-    Nothing is done when it exists (unless ``force``). Needs numba and a C compiler.
+    ``directory`` defaults to the cache. Returns (the module's path, seconds taken).
     """
-    path = module_path(directory)
-    if path.is_file() and not force:
-        return path, 0.0
-    import tempfile
-    import warnings
 
-    start = time.perf_counter()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # numba.pycc announces its deprecation
-        from numba.pycc import CC
-
+    def export(cc: Any) -> None:  # noqa: ANN401 - numba.pycc.CC
         from . import _green_kernels
 
-        name = module_name()
-        with tempfile.TemporaryDirectory(dir=path.parent, prefix=".build-") as tmp:
-            try:
-                cc = CC(name)
-            except RuntimeError as exc:  # no C compiler
-                raise OSError("cannot compile the Green kernels ahead of time: no C compiler "
-                              "found (numba.pycc needs one); the numba JIT kernels run "
-                              "instead") from exc  # fmt: skip
-            cc.output_dir = tmp
-            cc.target_cpu = "host"
-            cc.verbose = False
-            for export, serial in _serial(_green_kernels).items():
-                cc.export(export, f"void({', '.join(_ARGS[export])})")(serial)
-            try:
-                with contextlib.redirect_stdout(sys.stderr), _releasing_the_gil():
-                    cc.compile()
-            except Exception as exc:  # distutils and numba raise their own kinds
-                raise OSError(f"could not compile the Green kernels ahead of time: "
-                              f"{str(exc).splitlines()[0] if str(exc) else exc!r}") from exc
-            built = [p for p in Path(tmp).iterdir() if p.name.startswith(name)]
-            if not built:
-                raise OSError(f"numba.pycc wrote no module {name} into {tmp}")
-            os.replace(built[0], path)
+        for name, serial in _serial(_green_kernels).items():
+            cc.export(name, f"void({', '.join(_ARGS[name])})")(serial)
+
+    path = module_path(directory)
+    if path.is_file() and not force:  # reused: numba.pycc not even imported
+        return path, 0.0
+    with _releasing_the_gil():
+        seconds = _aot.compile_module(module_name(), path, export, "the Green kernels", force)
     _LOADED.pop(str(path), None)
-    return path, time.perf_counter() - start
+    return path, seconds
 
 
 @contextlib.contextmanager
@@ -240,7 +205,11 @@ def _releasing_the_gil() -> Iterator[None]:
     Python object, so their wrappers may release it, and :func:`_parallel` run parts of
     one call in threads.
     """
-    from numba.pycc import compiler
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # numba.pycc announces its deprecation
+        from numba.pycc import compiler
 
     plain = compiler.Flags
 
