@@ -464,6 +464,8 @@ def green_table(
     :func:`~wheelrail_ros.model.cache.atomic_write`. Each holds bay pairs
     0..P; a larger ``reach`` extends both by the missing bay pairs only. A table made
     or extended here holds :data:`SPARE_PAIRS` bay pairs more than the reach asks for.
+    A table resampled from a finer cached one (:func:`~.time_table.resample`) is
+    returned from memory and not written: the next call resamples it again.
     ``cache_dir`` defaults to :func:`~wheelrail_ros.model.green_matrix.default_cache_dir`.
     """
     from .green_matrix import default_cache_dir
