@@ -302,6 +302,9 @@ def test_kernels_compiled_ahead_equal_jit_and_need_no_numba(track, table, tmp_pa
             getattr(jit, f"_{name}")(*args, want)
             _aot_green.kernel(name)(*args, got)
             assert np.abs(got - want).max() <= 1e-14 * np.abs(want).max()
+    empty = np.empty((0, 201))  # no rows: nothing to do, as for the JIT kernel
+    _aot_green.kernel("rail_rows")(table.rail_nodes, nodes, weights, D, pos[:0], 0.0, 0.1, True,
+                                   empty)  # fmt: skip
     # An argument of another type than exported (here not C-contiguous) goes to the JIT
     # kernel, never to the compiled one (whose unboxing checks only the item size).
     routed = []

@@ -41,7 +41,6 @@ import numpy as np
 from . import _aot, cache
 
 SOURCES = ("_aot_green.py", "_green_kernels.py")
-_F8, _I8 = np.dtype(np.float64), np.dtype(np.int64)
 # Per kernel: its argument types, in numba's notation and as (dtype, ndim) for the check
 # (None: a scalar). The tables are C-contiguous: mapped files or arrays made here.
 _ARGS = {
@@ -122,7 +121,7 @@ def _parallel(name: str, func: Callable[..., None], args: tuple) -> None:
     """Run ``func`` on :func:`threads` parts of ``args`` at once (it releases the GIL)."""
     split = _SPLIT[name]
     n = args[split[0]].shape[0]
-    parts = min(threads(), n)
+    parts = max(1, min(threads(), n))  # an empty call runs once, as the JIT kernel would
     bounds = [n * k // parts for k in range(parts + 1)]
     errors: list[BaseException] = []
 
