@@ -83,26 +83,35 @@ def _cpu() -> bytes:
     return "\n".join(sorted(set(keep))).encode()
 
 
-def module_name() -> str:
-    """Name of the compiled module for these sources, versions and CPU."""
-    if _NAME:
-        return _NAME[0]
+def hashed_name(prefix: str, sources: tuple[str, ...]) -> str:
+    """``prefix`` and a hash of ``sources`` (modules here), the versions, Python and CPU."""
     h = hashlib.sha256()
     here = Path(__file__).parent
-    for name in SOURCES:
+    for name in sources:
         h.update((here / name).read_bytes())
     h.update(_versions())
     h.update(sys.version.encode())
     h.update(_cpu())
-    _NAME.append(f"wheelrail_stepper_{h.hexdigest()[:16]}")
+    return f"{prefix}_{h.hexdigest()[:16]}"
+
+
+def kernel_path(name: str, directory: str | Path | None = None) -> Path:
+    """Where the compiled module ``name`` lives in ``directory/kernels`` (default: the cache)."""
+    suffix = sysconfig.get_config_var("EXT_SUFFIX") or ".so"
+    base = Path(directory) if directory is not None else cache.cache_dir()
+    return base / "kernels" / f"{name}{suffix}"
+
+
+def module_name() -> str:
+    """Name of the compiled module for these sources, versions and CPU."""
+    if not _NAME:
+        _NAME.append(hashed_name("wheelrail_stepper", SOURCES))
     return _NAME[0]
 
 
 def module_path(directory: str | Path | None = None) -> Path:
     """Where the compiled module lives (it may not exist)."""
-    suffix = sysconfig.get_config_var("EXT_SUFFIX") or ".so"
-    base = Path(directory) if directory is not None else cache.cache_dir()
-    return base / "kernels" / f"{module_name()}{suffix}"
+    return kernel_path(module_name(), directory)
 
 
 def load(directory: str | Path | None = None) -> ModuleType | None:

@@ -26,10 +26,8 @@ machine; a C compiler is needed).
 from __future__ import annotations
 
 import contextlib
-import hashlib
 import os
 import sys
-import sysconfig
 import threading
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -38,7 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from . import _aot, cache
+from . import _aot
 
 SOURCES = ("_aot_green.py", "_green_kernels.py")
 # Per kernel: its argument types, in numba's notation and as (dtype, ndim) for the check
@@ -67,22 +65,13 @@ def _kind(text: str) -> tuple[np.dtype, int] | None:
 def module_name() -> str:
     """Name of the compiled module for these sources, versions and CPU."""
     if not _NAME:
-        h = hashlib.sha256()
-        here = Path(__file__).parent
-        for name in SOURCES:
-            h.update((here / name).read_bytes())
-        h.update(_aot._versions())
-        h.update(sys.version.encode())
-        h.update(_aot._cpu())
-        _NAME.append(f"wheelrail_green_{h.hexdigest()[:16]}")
+        _NAME.append(_aot.hashed_name("wheelrail_green", SOURCES))
     return _NAME[0]
 
 
 def module_path(directory: str | Path | None = None) -> Path:
     """Where the compiled module lives (it may not exist)."""
-    suffix = sysconfig.get_config_var("EXT_SUFFIX") or ".so"
-    base = Path(directory) if directory is not None else cache.cache_dir()
-    return base / "kernels" / f"{module_name()}{suffix}"
+    return _aot.kernel_path(module_name(), directory)
 
 
 def load(directory: str | Path | None = None) -> ModuleType | None:
