@@ -341,7 +341,7 @@ def _part_from(
         _part_rows(a, rows, q, n, c0, c1, x[1:], out, scale, False)
 
 
-@_jit_inline
+@_jit
 def history_rows_decimated(
     head: Real,
     tail: npt.NDArray[np.float32],
