@@ -80,7 +80,7 @@ def _piecewise(
     return p, slope
 
 
-@_jit_inline
+@_jit
 def _solve_law(
     free: float, compliance: float, params: Real, prev1: float, prev2: float, dt: float
 ) -> tuple[float, int]:
@@ -200,7 +200,7 @@ def _lin_solve(jac: Real, rhs: Real) -> bool:
     return True
 
 
-@_jit_inline
+@_jit
 def _solve_coupled(
     f: Real, comp: Real, params: Real, p: Real, iters: Real, work: Real, prev: Real, dt: float
 ) -> None:
