@@ -68,6 +68,48 @@ def test_coupled_contact_solve(model, law):
     assert lost > 20  # the active set was exercised
 
 
+def test_pair_solve_is_the_general_solve(model):
+    # Two Hertz wheels take _solve_pair, the general Newton iteration written out in
+    # scalars: the same forces and iterations, bit for bit, from near and far
+    # predictions, with and without contact; where it would need the safeguard it
+    # hands the step to the general solver.
+    rng = np.random.default_rng(11)
+    c = model.contact
+    params = np.zeros((2, cc.N_PARAMS))
+    for i in range(2):
+        params[i, :8] = cc._contact_params(c, 1e5, "hertz", 1.0, "wheel")
+    kinds = {"pair": 0, "handed back": 0, "lost": 0}
+    for case in range(400):
+        # Every eighth system is not a track's (off-diagonals up to 5x the diagonal):
+        # its Newton steps fail, which exercises the hand-back.
+        wild = 1e-9 if case % 8 == 7 else 2e-11
+        comp = np.diag(rng.uniform(4e-11, 2e-10, 2)) + rng.uniform(-wild, wild, (2, 2))
+        free = rng.uniform(-5e-5, 2e-4, 2)
+        start = (
+            np.zeros(2) if case % 4 == 0
+            else rng.uniform(0.0, 3e5, 2) if case % 4 == 1
+            else c.hertz_constant * np.maximum(free, 0.0) ** 1.5 * rng.uniform(0.9, 1.1, 2)
+        )  # fmt: skip
+        general, pair = start.copy(), start.copy()
+        it_general, it_pair = np.zeros(2), np.full(2, -1.0)
+        cc._solve_newton(free, comp, params, general, it_general, np.zeros((7, 2)),
+                         np.zeros((2, 2)), 1.0)  # fmt: skip
+        if cc._solve_pair(free, comp, params, pair, it_pair):
+            kinds["pair"] += 1
+            np.testing.assert_array_equal(pair, general)
+            np.testing.assert_array_equal(it_pair, it_general)
+        else:
+            kinds["handed back"] += 1
+            np.testing.assert_array_equal(pair, start)  # untouched
+        both = start.copy()
+        it_both = np.zeros(2)
+        cc._solve_coupled(free, comp, params, both, it_both, np.zeros((7, 2)), np.zeros((2, 2)),
+                          1.0)  # fmt: skip
+        np.testing.assert_array_equal(both, general)
+        kinds["lost"] += int(np.sum(general == 0.0))
+    assert kinds["pair"] > 300 and kinds["handed back"] > 5 and kinds["lost"] > 40, kinds
+
+
 def test_uncoupled_solve_is_the_single_wheel_solve(model):
     comp = np.diag([8e-11, 9e-11])
     p, _ = cc.solve_coupled_contact([1e-4, 2e-4], comp, [model.contact] * 2)

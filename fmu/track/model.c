@@ -377,10 +377,12 @@ static int newton_step(int n, double jac[][NW], double comp[][NW], const double 
     return lin_solve(n, jac, step);
 }
 
-/* _solve_coupled(): P_i = law_i(f_i - sum_j comp_ij P_j) into p. On entry p holds the
- * forces' prediction (the last step's). Each wheel alone first, with the others' predicted
- * forces (the scalar solve); with coupling, Newton on the contact deflections with an
- * active set, backtracking, and nonlinear Gauss-Seidel sweeps as the safeguard. */
+/* _solve_coupled() and _solve_newton(): P_i = law_i(f_i - sum_j comp_ij P_j) into p. On
+ * entry p holds the forces' prediction (the last step's). Without coupling each wheel is
+ * its scalar solve; with coupling, Newton on the contact deflections from the ones the
+ * prediction gives, with an active set, backtracking, and nonlinear Gauss-Seidel sweeps
+ * as the safeguard. (Python writes two Hertz wheels out in scalars, _solve_pair: the same
+ * operations, so the same iteration as here.) */
 static void solve_coupled(int n, const double *f, double comp[][NW], const Law *laws, double *p,
                           int *iters) {
     double delta[NW], res[NW], trial[NW], step[NW], slope[NW], jac[NW][NW], unused;
@@ -392,17 +394,10 @@ static void solve_coupled(int n, const double *f, double comp[][NW], const Law *
         for (int i = 0; i < n; i++) p[i] = solve_contact(f[i], comp[i][i], &laws[i], &iters[i]);
         return;
     }
-    for (int i = 0; i < n; i++) {
-        double s = f[i];
-        for (int j = 0; j < n; j++)
-            if (j != i) s -= comp[i][j] * p[j];
-        trial[i] = s;
-    }
-    for (int i = 0; i < n; i++) step[i] = solve_contact(trial[i], comp[i][i], &laws[i], &iters[i]);
     double scale = 0.0;
     for (int i = 0; i < n; i++) {
         double s = f[i];
-        for (int j = 0; j < n; j++) s -= comp[i][j] * step[j];
+        for (int j = 0; j < n; j++) s -= comp[i][j] * p[j];
         delta[i] = s;
         scale = max2(scale, max2(fabs(f[i]), fabs(s)));
     }
@@ -452,7 +447,7 @@ static void solve_coupled(int n, const double *f, double comp[][NW], const Law *
         norm = next;
     }
     residual(n, delta, f, comp, laws, p, res, slope);
-    for (int i = 0; i < n; i++) iters[i] += extra;
+    for (int i = 0; i < n; i++) iters[i] = extra;
 }
 
 /* ---------------------------------------- the history sums (model/_history.py) */

@@ -2,14 +2,18 @@
 
 Per step the N unknown forces satisfy ``P_i = law_i(f_i - sum_j C_ij P_j)``: the
 free approach ``f_i`` of wheel i less the rail's (and wheel's) deflection under it
-from every wheel's new force (:mod:`~wheelrail_ros.model.vehicle_stepper`). Each
-wheel alone is the scalar equation of the single-wheel stepper, solved by its
-safeguarded Newton iteration; the coupled system is solved from there by a Newton
+from every wheel's new force (:mod:`~wheelrail_ros.model.vehicle_stepper`). Without
+coupling (``C`` diagonal) each wheel is the scalar equation of the single-wheel
+stepper, solved by its safeguarded Newton iteration. With coupling, a Newton
 iteration on the contact deflections ``delta``, ``R(delta) = delta + C h(delta) - f``
-with ``h`` the contact law (no tension): a wheel without contact has ``h = 0`` and
-drops out of the Jacobian (the active set moves with the iterate). Each Newton
+with ``h`` the contact law (no tension), starts from the deflections the
+prediction (the last step's forces) gives: a wheel without contact has ``h = 0``
+and drops out of the Jacobian (the active set moves with the iterate). Each Newton
 step backtracks until the residual decreases; should that fail, a nonlinear
-Gauss-Seidel sweep of exact scalar solves is taken instead.
+Gauss-Seidel sweep of exact scalar solves is taken instead. Two Hertz wheels (a
+bogie) take the same iteration written out in scalars (:func:`_solve_pair`, the
+same operations in the same order, so the same bits); it hands back to the
+general solver at the first step that would need the safeguard.
 """
 
 from __future__ import annotations
@@ -200,6 +204,77 @@ def _lin_solve(jac: Real, rhs: Real) -> bool:
     return True
 
 
+@_jit_inline
+def _hertz(delta: float, ch: float) -> tuple[float, float]:
+    """Hertz force and slope at ``delta`` (eq. (4)): ``_law`` for ``LAW_HERTZ``, as scalars."""
+    if delta <= 0.0:
+        return 0.0, 0.0
+    root = math.sqrt(delta)
+    return ch * delta * root, 1.5 * ch * root
+
+
+@_jit
+def _solve_pair(f: Real, comp: Real, params: Real, p: Real, iters: Real) -> bool:
+    """:func:`_solve_newton` for two Hertz unknowns, in scalars; False where it needs the safeguard.
+
+    The same operations in the same order as the general iteration (so the same
+    forces, bit for bit) without its arrays and calls, which cost more than the
+    arithmetic of two wheels (~0.8 us a step against ~0.05 us). It stops, touching
+    nothing, at the first Newton step that is singular or whose backtracking fails:
+    the general solver then takes the step from the start.
+    """
+    c00, c01, c10, c11 = comp[0, 0], comp[0, 1], comp[1, 0], comp[1, 1]
+    f0, f1 = f[0], f[1]
+    ch0, ch1 = params[0, _P_HERTZ], params[1, _P_HERTZ]
+    d0 = f0 - c00 * p[0] - c01 * p[1]
+    d1 = f1 - c10 * p[0] - c11 * p[1]
+    scale = max(max(0.0, abs(f0), abs(d0)), abs(f1), abs(d1))
+    tol = 1e-14 * scale
+    h0, s0 = _hertz(d0, ch0)
+    h1, s1 = _hertz(d1, ch1)
+    r0 = d0 - f0 + c00 * h0 + c01 * h1
+    r1 = d1 - f1 + c10 * h0 + c11 * h1
+    norm = max(max(0.0, abs(r0)), abs(r1))
+    extra = 0
+    while norm > tol and extra < MAX_ITERATIONS:
+        extra += 1
+        a = 1.0 + c00 * s0
+        b = c01 * s1
+        c = c10 * s0
+        d = 1.0 + c11 * s1
+        det = a * d - b * c
+        if det == 0.0 or not math.isfinite(det):
+            return False
+        step0 = (-r0 * d + r1 * b) / det
+        step1 = (-r1 * a + r0 * c) / det
+        t = 1.0
+        accepted = False
+        for _ in range(40):
+            t0 = d0 + t * step0
+            t1 = d1 + t * step1
+            h0, s0 = _hertz(t0, ch0)
+            h1, s1 = _hertz(t1, ch1)
+            r0 = t0 - f0 + c00 * h0 + c01 * h1
+            r1 = t1 - f1 + c10 * h0 + c11 * h1
+            new = max(max(0.0, abs(r0)), abs(r1))
+            if new < norm:
+                accepted = True
+                break
+            t *= 0.5
+        if not accepted:
+            return False
+        moved = max(max(0.0, abs(t0 - d0)), abs(t1 - d1))
+        d0, d1 = t0, t1
+        norm = new
+        if moved <= 4e-16 * scale:
+            break
+    p[0] = _hertz(d0, ch0)[0]
+    p[1] = _hertz(d1, ch1)[0]
+    iters[0] = extra
+    iters[1] = extra
+    return True
+
+
 @_jit
 def _solve_coupled(
     f: Real, comp: Real, params: Real, p: Real, iters: Real, work: Real, prev: Real, dt: float
@@ -207,14 +282,12 @@ def _solve_coupled(
     """Solve ``P_i = law_i(f_i - sum_j comp_ij P_j)`` into ``p``, iterations into ``iters``.
 
     On entry ``p`` holds a prediction of the forces (the last step's; zeros will
-    do): each unknown's scalar solve starts with the others' predicted forces, so
-    that the Newton iteration that follows starts close. ``work`` is scratch of
-    shape (5 + n, n); ``prev`` the previous deflections (the rate terms of
-    ``LAW_PIECEWISE``) and ``dt`` the step.
+    do), the start of the Newton iteration. ``work`` is scratch of shape (5 + n, n);
+    ``prev`` the previous deflections (the rate terms of ``LAW_PIECEWISE``) and
+    ``dt`` the step. Without coupling each unknown is its scalar solve; two Hertz
+    wheels take :func:`_solve_pair`.
     """
     n = f.size
-    delta, res, trial, step, slope = work[0], work[1], work[2], work[3], work[4]
-    jac = work[5:]
     coupled = False
     for i in range(n):
         for j in range(n):
@@ -224,22 +297,26 @@ def _solve_coupled(
         for i in range(n):  # each wheel is exactly a single wheel
             p[i], iters[i] = _solve_law(f[i], comp[i, i], params[i], prev[i, 0], prev[i, 1], dt)
         return
-    for i in range(n):
-        s = f[i]
-        for j in range(n):
-            if j != i:
-                s -= comp[i, j] * p[j]
-        trial[i] = s
-    for i in range(n):
-        pi, it = _solve_law(trial[i], comp[i, i], params[i], prev[i, 0], prev[i, 1], dt)
-        step[i] = pi
-        iters[i] = it
-    # Contact deflections consistent with the others' forces, then Newton on them.
+    if n == 2 and params[0, _P_LAW] == LAW_HERTZ and params[1, _P_LAW] == LAW_HERTZ:
+        if _solve_pair(f, comp, params, p, iters):
+            return
+    _solve_newton(f, comp, params, p, iters, work, prev, dt)
+
+
+@_jit
+def _solve_newton(
+    f: Real, comp: Real, params: Real, p: Real, iters: Real, work: Real, prev: Real, dt: float
+) -> None:
+    """Solve the coupled step of :func:`_solve_coupled` for any laws (module docstring)."""
+    n = f.size
+    delta, res, trial, step, slope = work[0], work[1], work[2], work[3], work[4]
+    jac = work[5:]
+    # The contact deflections the prediction gives, then Newton on them.
     scale = 0.0
     for i in range(n):
         s = f[i]
         for j in range(n):
-            s -= comp[i, j] * step[j]
+            s -= comp[i, j] * p[j]
         delta[i] = s
         scale = max(scale, abs(f[i]), abs(s))
     tol = 1e-14 * scale
@@ -283,7 +360,7 @@ def _solve_coupled(
         norm = new
     _residual(delta, f, comp, params, p, res, slope, prev, dt)
     for i in range(n):
-        iters[i] += extra
+        iters[i] = extra
 
 
 def solve_coupled_contact(
