@@ -141,7 +141,8 @@ def _bogie_rows(track, s) -> None:  # noqa: ANN001
              f"{n * s.dt / wall:.1f}x real time wall, {rt:.1f}x CPU",
              f"CPU: {_miss(rt, 8.0, 'ge')}; {nbytes / 1024:.1f} KiB of weights per step from "
              f"{rows.nbytes / 1e6:.0f} MB (4 matrices), {rate:.1f} GB/s; fixed cost "
-             f"{fixed * 1e6:.2f} us per step (coupled solve, state; 8 lags); 8x needs "
+             f"{fixed * 1e6:.2f} us per step (8-lag matrices, exact: the sums' calls, the "
+             f"coupled solve, the state); 8x needs "
              f"{s.dt / 8.0 * 1e6:.2f} us per step")  # fmt: skip
 
 
