@@ -156,6 +156,26 @@ def test_two_wheels_200_m_apart_are_independent(cheap, model):
     np.testing.assert_allclose(rb["position"][:, 1], r1["position"], atol=1e-9)
 
 
+def test_step_and_advance_share_the_kernel_compile(cheap, model):
+    # advance() and step(), with scalars, per-wheel arrays or defaults, pass the kernel
+    # writeable arrays: a read-only one (a broadcast default) is another numba type,
+    # i.e. a second compile of seconds, which a node's first tick would wait for.
+    from wheelrail_ros.model import _vehicle_kernel as vk
+
+    green = vg.compute_vehicle_green(cheap, (0.0, 2.5))
+    b = vs.VehicleStepper(green, model.wheel, model.contact, initial="preloaded")
+    b.advance(3)
+    b.advance(2, roughness=np.zeros((2, 2)), static_load=np.full((2, 2), 1e5))
+    b.step(0.0)
+    b.step(np.zeros(2), static_load=1e5)
+    c = vs.VehicleStepper(green, model.wheel, model.contact, coupling="displacement")
+    c.advance(2, wheel_displacement=np.broadcast_to(1e-4, (2, 2)))
+    c.step(wheel_displacement=[1e-4, 1e-4])
+    inputs = (21, 22, 23)  # roughness, static_load, wheel_in
+    for sig in vk._advance_vehicle.signatures:  # "readonly array(...)" otherwise
+        assert all(str(sig[i]) == "array(float64, 2d, C)" for i in inputs), sig
+
+
 def test_save_restore_and_set_parameters(cheap, model):
     green = vg.compute_vehicle_green(cheap, (0.0, 200.0))
     s = vs.VehicleStepper(green, model.wheel, model.contact, initial="preloaded")

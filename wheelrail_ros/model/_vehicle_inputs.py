@@ -135,3 +135,14 @@ def per_wheel(name: str, value: object, n: int) -> list:
     if len(items) != n:
         raise ValueError(f"{name}: {len(items)} given for {n} wheels")
     return items
+
+
+def kernel_input(a: npt.ArrayLike) -> Real:
+    """Return ``a`` as a C-contiguous, writeable float64 array (copied only if need be).
+
+    One numba signature of the N-wheel kernel for every caller: a read-only array
+    (a broadcast default, say) is another type to numba, and a second compile of the
+    kernel takes seconds.
+    """
+    a = np.asarray(a, dtype=np.float64)
+    return a if a.flags.c_contiguous and a.flags.writeable else np.array(a, order="C")

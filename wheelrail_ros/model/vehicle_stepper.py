@@ -45,7 +45,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ._decimation import restored_rings, source_rings
-from ._vehicle_inputs import lead_trajectory, per_wheel, step_inputs
+from ._vehicle_inputs import kernel_input, lead_trajectory, per_wheel, step_inputs
 from ._vehicle_kernel import _advance_vehicle, kernel_work
 from .coupled_contact import N_PARAMS, SourceLaw, _contact_params
 from .excitation import Excitation
@@ -474,8 +474,8 @@ class VehicleStepper:
             _advance_vehicle(
                 *self._static.arrays, *self._decimation, d64, t_row, t_coef, r.lo, r.hi, self._buf,
                 self._istate, self._fstate, self._params, n, self.dt,
-                np.ascontiguousarray(zr[lo:hi]), np.ascontiguousarray(p0[lo:hi]),
-                np.ascontiguousarray(zw[lo:hi]), out[lo:hi], *self._work,
+                kernel_input(zr[lo:hi]), kernel_input(p0[lo:hi]), kernel_input(zw[lo:hi]),
+                out[lo:hi], *self._work,
             )  # fmt: skip
             self._xs = xs[-n_lags:].copy()
         # The speed at the end is the last one given, not the last step's chord, so that
