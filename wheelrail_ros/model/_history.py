@@ -194,14 +194,15 @@ def history_decimated(
 # made by the caller and passed in cost ~70 ns a call (reference counts, arguments).
 @_jit_sum
 def _dot4(
-    a: npt.NDArray, r0: int, r1: int, r2: int, r3: int, window: Real, first: int, last: int
-) -> tuple[float, float, float, float]:
-    """``sum_{first<=m<last} a[r_q, m] window[m-1]`` for four rows, in one pass."""
+    a: npt.NDArray, r0: int, r1: int, r2: int, r3: int, x: Real, first: int, last: int,
+    lag: int,
+) -> tuple[float, float, float, float]:  # fmt: skip
+    """``sum_{first<=c<last} a[r_q, c] x[c - lag]`` for four rows, in one pass."""
     w0, w1, w2, w3 = a[r0, first:last], a[r1, first:last], a[r2, first:last], a[r3, first:last]
-    x = window[first - 1 : last - 1]
+    xs = x[first - lag : last - lag]
     t0 = t1 = t2 = t3 = 0.0
-    for k in range(x.size):
-        xk = x[k]
+    for k in range(xs.size):
+        xk = xs[k]
         t0 += np.float64(w0[k]) * xk
         t1 += np.float64(w1[k]) * xk
         t2 += np.float64(w2[k]) * xk
@@ -211,33 +212,46 @@ def _dot4(
 
 @_jit_sum
 def _dot2(
-    a: npt.NDArray, r0: int, r1: int, window: Real, first: int, last: int
+    a: npt.NDArray, r0: int, r1: int, x: Real, first: int, last: int, lag: int
 ) -> tuple[float, float]:
-    """``sum_{first<=m<last} a[r_q, m] window[m-1]`` for two rows, in one pass."""
+    """``sum_{first<=c<last} a[r_q, c] x[c - lag]`` for two rows, in one pass."""
     w0, w1 = a[r0, first:last], a[r1, first:last]
-    x = window[first - 1 : last - 1]
+    xs = x[first - lag : last - lag]
     t0 = t1 = 0.0
-    for k in range(x.size):
-        xk = x[k]
+    for k in range(xs.size):
+        xk = xs[k]
         t0 += np.float64(w0[k]) * xk
         t1 += np.float64(w1[k]) * xk
     return t0, t1
 
 
+@_jit_sum
+def _dot1(a: npt.NDArray, r0: int, x: Real, first: int, last: int, lag: int) -> float:
+    """``sum_{first<=c<last} a[r0, c] x[c - lag]``, one row."""
+    w0 = a[r0, first:last]
+    xs = x[first - lag : last - lag]
+    t0 = 0.0
+    for k in range(xs.size):
+        t0 += np.float64(w0[k]) * xs[k]
+    return t0
+
+
 @_jit_inline
 def _part_rows(
     a: npt.NDArray, rows: npt.NDArray[np.int64], q: int, n: int, first: int, last: int,
-    window: Real, out: Real, scale: Real, scaled: bool,
+    x: Real, lag: int, out: Real, scale: Real, scaled: bool,
 ) -> None:  # fmt: skip
-    """``out[t] += c_t sum_{first<=m<last} a[rows[t], m] window[m-1]`` for t = q .. q+n-1.
+    """``out[t] += c_t sum_{first<=c<last} a[rows[t], c] x[c - lag]`` for t = q .. q+n-1.
 
     ``c_t = scale[rows[t]]`` if ``scaled``, else 1. Rows are summed four, then two at
-    a time in one pass over the window.
+    a time in one pass over ``x``. A history sum over lags ``m`` takes the window
+    (``x[m - 1]`` holds ``P_{n-m}``) and ``lag = 1``; a sum over coefficient columns
+    takes its zero-based vector and ``lag = 0``.
     """
     t = q
     while t + 4 <= q + n:
         s0, s1, s2, s3 = _dot4(
-            a, rows[t], rows[t + 1], rows[t + 2], rows[t + 3], window, first, last
+            a, rows[t], rows[t + 1], rows[t + 2], rows[t + 3], x, first, last, lag
         )
         if scaled:
             s0 *= scale[rows[t]]
@@ -250,7 +264,7 @@ def _part_rows(
         out[t + 3] += s3
         t += 4
     if t + 2 <= q + n:
-        s0, s1 = _dot2(a, rows[t], rows[t + 1], window, first, last)
+        s0, s1 = _dot2(a, rows[t], rows[t + 1], x, first, last, lag)
         if scaled:
             s0 *= scale[rows[t]]
             s1 *= scale[rows[t + 1]]
@@ -258,7 +272,7 @@ def _part_rows(
         out[t + 1] += s1
         t += 2
     if t < q + n:
-        s0 = history_part(a[rows[t]], window, first, last)
+        s0 = _dot1(a, rows[t], x, first, last, lag)
         out[t] += scale[rows[t]] * s0 if scaled else s0
 
 
@@ -311,34 +325,18 @@ def history_rows(
             while r < t1 and split[rows[r]] == s:
                 r += 1
             if min(end, s) > first:
-                _part_rows(head, rows, q, r - q, first, min(end, s), window, out, scale, False)
+                _part_rows(head, rows, q, r - q, first, min(end, s), window, 1, out, scale, False)
             a = max(first, s)
             b = min(end, e)
             if b > a:
                 if body.shape[1] > 0:
-                    _part_rows(body, rows, q, r - q, a, b, window, out, scale, True)
+                    _part_rows(body, rows, q, r - q, a, b, window, 1, out, scale, True)
                 else:
-                    _part_rows(tail, rows, q, r - q, a, b, window, out, scale, False)
+                    _part_rows(tail, rows, q, r - q, a, b, window, 1, out, scale, False)
             for t in range(q, r):
                 for m in range(max(first, e), end):
                     out[t] += last[rows[t], m - e] * window[m - 1]
             q = r
-
-
-@_jit_inline
-def _part_from(
-    a: npt.NDArray, rows: npt.NDArray[np.int64], q: int, n: int, c0: int, c1: int,
-    x: Real, out: Real, scale: Real,
-) -> None:  # fmt: skip
-    """``out[t] += sum_{c0<=c<c1} a[rows[t], c] x[c]`` for t = q .. q+n-1 (zero-based x)."""
-    if c1 <= c0:
-        return
-    if c0 == 0:  # _part_rows indexes its window one below the column
-        for t in range(q, q + n):
-            out[t] += np.float64(a[rows[t], 0]) * x[0]
-        c0 = 1
-    if c1 > c0:
-        _part_rows(a, rows, q, n, c0, c1, x[1:], out, scale, False)
 
 
 @_jit
@@ -380,10 +378,13 @@ def history_rows_decimated(
             out[t] = 0.0
         a, b = max(lo[g], 1), min(hi[g], n_head)
         if b > a:
-            _part_rows(head, rows, t0, n, a, b, window, out, scale, False)
+            _part_rows(head, rows, t0, n, a, b, window, 1, out, scale, False)
         # ceil((lo - half) / D) .. ceil((hi - half) / D), as coefficient columns
         k0 = max(first, -((half - lo[g]) // decimation))
         k1 = min(first + n_coef, -((half - hi[g]) // decimation))
-        _part_from(tail, rows, t0, n, k0 - first, k1 - first, qwindow[first - 1 :], out, scale)
+        if k1 > k0:  # column c of the coefficients against qwindow[first - 1 + c]
+            _part_rows(tail, rows, t0, n, k0 - first, k1 - first, qwindow[first - 1 :], 0,
+                       out, scale, False)  # fmt: skip
         a, b = max(lo[g], e), min(hi[g], n_lags)
-        _part_from(last, rows, t0, n, a - e, b - e, window[e - 1 :], out, scale)
+        if b > a:  # column c of the last lags against window[e - 1 + c]
+            _part_rows(last, rows, t0, n, a - e, b - e, window[e - 1 :], 0, out, scale, False)

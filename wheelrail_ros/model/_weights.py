@@ -28,14 +28,18 @@ SHAPED16_HEAD_S = 3.2e-3
 SHAPED16_RANGE = 32000.0
 
 
-def default_weights(dt: float, fmax_hz: float | None = None, n_lags: int | None = None) -> str:
+def default_weights(
+    dt: float, fmax_hz: float | None = None, n_lags: int | None = None,
+    otherwise: str | None = None,
+) -> str:  # fmt: skip
     """Return the default representation of the steppers' weights for the step ``dt`` (s).
 
     Given the band ``fmax_hz`` and the row length ``n_lags`` (a stepper that sums
     ``"decimated"`` rows: the one-wheel :class:`~.stepper.Stepper`), ``"decimated"``
     wherever it applies (:mod:`._decimation`: dt <= 1 / (6.8 fmax), 51 us at the
-    default band). Otherwise ``"shaped16"`` up to :data:`SHAPED16_MAX_DT`, else
-    ``"exact"``. Its rounding error
+    default band). Otherwise ``otherwise`` if given (the speed rows take
+    ``"mixed"``), else ``"shaped16"`` up to :data:`SHAPED16_MAX_DT`, else
+    ``"exact"``. The rounding error of ``"shaped16"``
     grows about as dt squared: the contact force against the exact weights over a
     1.5 mm x 120 mm wheel flat that lifts the wheel off (UIC60, 24 m/s, memory 0.1 s)
     is 2.1e-7 at 25 us, 7.8e-7 at 40 us, 9.7e-7 at 50 us and 4.9e-6 at 100 us
@@ -48,6 +52,8 @@ def default_weights(dt: float, fmax_hz: float | None = None, n_lags: int | None 
         d = dec.decimation_factor(dt, fmax_hz)
         if dec.layout(n_lags, shaped16_head(dt, n_lags), d) is not None:
             return "decimated"
+    if otherwise is not None:
+        return otherwise
     return "shaped16" if dt <= SHAPED16_MAX_DT * (1.0 + 1e-9) else "exact"
 
 

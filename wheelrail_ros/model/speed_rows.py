@@ -152,8 +152,7 @@ class SpeedRows:
         matrices: Sequence[Real] | None = None,
     ) -> None:
         if weights is None:
-            fits = default_weights(table.dt, table.fmax_hz, int(table.n_lags)) == "decimated"
-            weights = "decimated" if fits else "mixed"
+            weights = default_weights(table.dt, table.fmax_hz, int(table.n_lags), otherwise="mixed")
         if weights not in REPRESENTATIONS:
             kinds = ", ".join(REPRESENTATIONS)
             raise ValueError(f"weights must be one of {kinds}, got {weights!r}")
