@@ -219,7 +219,7 @@ def _solve_pair(f: Real, comp: Real, params: Real, p: Real, iters: Real) -> bool
 
     The same operations in the same order as the general iteration (so the same
     forces, bit for bit) without its arrays and calls, which cost more than the
-    arithmetic of two wheels (~0.8 us a step against ~0.05 us). It stops, touching
+    arithmetic of two wheels (0.14 us a solve against 0.51 us). It stops, touching
     nothing, at the first Newton step that is singular or whose backtracking fails:
     the general solver then takes the step from the start.
     """
