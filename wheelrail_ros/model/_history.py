@@ -102,17 +102,20 @@ def history(weights: Real, window: Real) -> float:
 
 
 @_jit_sum
-def history_part(weights: Real, window: Real, first: int, last: int) -> float:
-    """``sum_{first<=m<last} weights[m] window[m-1]`` (``first >= 1``), one row.
+def history_part(weights: Real, x: Real, first: int, last: int, lag: int) -> float:
+    """``sum_{first<=c<last} weights[c] x[c - lag]``, one row.
 
-    The weights may be float64, float32 or int16 (summed in float64). Written over
-    zero-based views, which numba vectorises (an offset loop index runs 2-4x slower).
+    A history sum over lags ``m >= 1`` takes the window (``x[m - 1]`` holds
+    ``P_{n-m}``) and ``lag = 1``; a sum over coefficient columns its zero-based
+    vector and ``lag = 0``. The weights may be float64, float32 or int16 (summed in
+    float64). Written over zero-based views, which numba vectorises (an offset loop
+    index runs 2-4x slower).
     """
     w = weights[first:last]
-    x = window[first - 1 : last - 1]
+    xs = x[first - lag : last - lag]
     total = 0.0
     for k in range(w.size):
-        total += np.float64(w[k]) * x[k]
+        total += np.float64(w[k]) * xs[k]
     return total
 
 
@@ -142,14 +145,14 @@ def history_range(
     e = n_lags - n_last
     total = 0.0
     if min(hi, s) > lo:
-        total += history_part(head[row], window, lo, min(hi, s))
+        total += history_part(head[row], window, lo, min(hi, s), 1)
     a = max(lo, s)
     b = min(hi, e)
     if b > a:
         if body.shape[1] > 0:
-            total += scale[row] * history_part(body[row], window, a, b)
+            total += scale[row] * history_part(body[row], window, a, b, 1)
         else:
-            total += history_part(tail[row], window, a, b)
+            total += history_part(tail[row], window, a, b, 1)
     for m in range(max(lo, e), hi):
         total += last[row, m - e] * window[m - 1]
     return total
@@ -183,7 +186,7 @@ def history_decimated(
     n_head = head.shape[1]
     n_last = last.shape[1]
     n_lags = window.size + 1
-    total = history_part(head[row], window, 1, n_head)
+    total = history_part(head[row], window, 1, n_head, 1)
     total += _dot(tail[row], qwindow[first - 1 :])
     total += _dot(last[row], window[n_lags - 1 - n_last :])
     return total
@@ -225,17 +228,6 @@ def _dot2(
     return t0, t1
 
 
-@_jit_sum
-def _dot1(a: npt.NDArray, r0: int, x: Real, first: int, last: int, lag: int) -> float:
-    """``sum_{first<=c<last} a[r0, c] x[c - lag]``, one row."""
-    w0 = a[r0, first:last]
-    xs = x[first - lag : last - lag]
-    t0 = 0.0
-    for k in range(xs.size):
-        t0 += np.float64(w0[k]) * xs[k]
-    return t0
-
-
 @_jit_inline
 def _part_rows(
     a: npt.NDArray, rows: npt.NDArray[np.int64], q: int, n: int, first: int, last: int,
@@ -244,9 +236,7 @@ def _part_rows(
     """``out[t] += c_t sum_{first<=c<last} a[rows[t], c] x[c - lag]`` for t = q .. q+n-1.
 
     ``c_t = scale[rows[t]]`` if ``scaled``, else 1. Rows are summed four, then two at
-    a time in one pass over ``x``. A history sum over lags ``m`` takes the window
-    (``x[m - 1]`` holds ``P_{n-m}``) and ``lag = 1``; a sum over coefficient columns
-    takes its zero-based vector and ``lag = 0``.
+    a time in one pass over ``x``; ``x`` and ``lag`` as in :func:`history_part`.
     """
     t = q
     while t + 4 <= q + n:
@@ -272,7 +262,7 @@ def _part_rows(
         out[t + 1] += s1
         t += 2
     if t < q + n:
-        s0 = _dot1(a, rows[t], x, first, last, lag)
+        s0 = history_part(a[rows[t]], x, first, last, lag)
         out[t] += scale[rows[t]] * s0 if scaled else s0
 
 

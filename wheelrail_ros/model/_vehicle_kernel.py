@@ -60,7 +60,7 @@ def _term_sum(
     n_static = head.shape[0]
     if row >= n_static:
         lo = max(lo, 1)
-        return history_part(d64[row - n_static], window, lo, hi) if hi > lo else 0.0
+        return history_part(d64[row - n_static], window, lo, hi, 1) if hi > lo else 0.0
     return history_range(head, body, scale, tail, last, split, row, lo, hi, window)
 
 

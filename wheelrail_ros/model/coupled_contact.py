@@ -113,6 +113,15 @@ def _solve_law(
 
 
 @_jit_inline
+def _hertz(delta: float, ch: float) -> tuple[float, float]:
+    """Hertz force and slope at ``delta`` (eq. (4)), the ``LAW_HERTZ`` case of :func:`_law`."""
+    if delta <= 0.0:
+        return 0.0, 0.0
+    root = math.sqrt(delta)
+    return ch * delta * root, 1.5 * ch * root
+
+
+@_jit_inline
 def _law(
     delta: float, params: Real, prev1: float, prev2: float, dt: float
 ) -> tuple[float, float]:
@@ -124,11 +133,7 @@ def _law(
         if p > 0.0:
             return p, params[_P_KLIN]
         return 0.0, 0.0
-    if delta <= 0.0:
-        return 0.0, 0.0
-    root = math.sqrt(delta)
-    ch = params[_P_HERTZ]
-    return ch * delta * root, 1.5 * ch * root
+    return _hertz(delta, params[_P_HERTZ])
 
 
 @_jit_inline
@@ -202,15 +207,6 @@ def _lin_solve(jac: Real, rhs: Real) -> bool:
             s -= jac[c, k] * rhs[k]
         rhs[c] = s / jac[c, c]
     return True
-
-
-@_jit_inline
-def _hertz(delta: float, ch: float) -> tuple[float, float]:
-    """Hertz force and slope at ``delta`` (eq. (4)): ``_law`` for ``LAW_HERTZ``, as scalars."""
-    if delta <= 0.0:
-        return 0.0, 0.0
-    root = math.sqrt(delta)
-    return ch * delta * root, 1.5 * ch * root
 
 
 @_jit
